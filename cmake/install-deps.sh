@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages backhoe-bench needs, only those missing. Idempotent: a second
+# run installs nothing and makes no network access. Runs as root (or through sudo if present).
+set -euo pipefail
+
+# Build tools, then one line per dependency of ARCHITECTURE.md that the code uses so far.
+PACKAGES=(
+  cmake ninja-build g++ pkg-config clang-format
+  libeigen3-dev                    # linear algebra
+  liburdfdom-dev liburdfdom-tools  # URDF loading; check_urdf for the tests
+  libyaml-cpp-dev                  # scene files
+  libfcl-dev libccd-dev            # exact collision and distance
+  nlohmann-json3-dev libcli11-dev libspdlog-dev  # JSON, command line, logging
+  libgtest-dev libgmock-dev libbenchmark-dev     # tests and micro benchmarks
+)
+
+missing=()
+for pkg in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$pkg")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null; then
+    SUDO="sudo"
+  else
+    echo "install-deps: missing packages: ${missing[*]}" >&2
+    echo "install-deps: not root and no sudo; install them with apt-get as root" >&2
+    exit 1
+  fi
+fi
+
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,3 @@
+backhoe_add_library(robot
+  SOURCES backhoe.cpp
+  DEPS Eigen3::Eigen urdfdom::urdfdom_model)

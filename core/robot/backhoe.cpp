@@ -1,0 +1,835 @@
+#include "core/robot/backhoe.h"
+
+#include <console_bridge/console.h>
+#include <tinyxml.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <utility>
+
+namespace backhoe {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * kPi;
+constexpr double kRadToDeg = 180.0 / kPi;
+
+/// Largest sine of the misalignment angle accepted for "vertical", "horizontal" and "parallel"
+/// axes. The planar model treats accepted axes as exact, so a misalignment of e [rad] shows up as
+/// IK errors of about e * reach.
+constexpr double kAxisTolerance = 1e-6;
+
+/// Relative slack on the law of cosines at full extension / full fold, so poses computed by FK at
+/// a singular configuration stay reachable despite rounding.
+constexpr double kCosineSlack = 1e-12;
+
+std::string fmt(double value, int precision = 6) {
+  std::ostringstream out;
+  out << std::setprecision(precision) << value;
+  return out.str();
+}
+
+std::string fmt(const Eigen::Vector3d& v, int precision = 6) {
+  return "(" + fmt(v.x(), precision) + ", " + fmt(v.y(), precision) + ", " + fmt(v.z(), precision) +
+         ")";
+}
+
+std::string fmt_deg(double angle_rad) { return fmt(angle_rad * kRadToDeg, 6) + " deg"; }
+
+std::string fmt_pose(const TaskPose& pose) {
+  // Full precision so a failure report is a ready regression test.
+  return "p_BT = " + fmt(pose.p, 17) + " m, psi = " + fmt(pose.psi, 17) + " rad";
+}
+
+/// "file:line: what", or "file: what" when the line is unknown.
+[[noreturn]] void fail(const std::string& source, int line, const std::string& what) {
+  std::string where = source;
+  if (line > 0) where += ":" + std::to_string(line);
+  throw RobotModelError(where + ": " + what);
+}
+
+Eigen::Isometry3d to_isometry(const urdf::Pose& pose) {
+  Eigen::Quaterniond q(pose.rotation.w, pose.rotation.x, pose.rotation.y, pose.rotation.z);
+  q.normalize();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = q.toRotationMatrix();
+  X.translation() = Eigen::Vector3d(pose.position.x, pose.position.y, pose.position.z);
+  return X;
+}
+
+const char* joint_type_name(int type) {
+  switch (type) {
+    case urdf::Joint::REVOLUTE:
+      return "revolute";
+    case urdf::Joint::CONTINUOUS:
+      return "continuous";
+    case urdf::Joint::PRISMATIC:
+      return "prismatic";
+    case urdf::Joint::FLOATING:
+      return "floating";
+    case urdf::Joint::PLANAR:
+      return "planar";
+    case urdf::Joint::FIXED:
+      return "fixed";
+    default:
+      return "unknown";
+  }
+}
+
+/// Collects what urdfdom reports through console_bridge while parsing, so parse failures can say
+/// why instead of printing to stderr.
+class ConsoleCapture : public console_bridge::OutputHandler {
+ public:
+  void log(const std::string& text, console_bridge::LogLevel level, const char* /*filename*/,
+           int /*line*/) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_WARN) messages_.push_back(text);
+  }
+  std::string joined() const {
+    std::string out;
+    for (const std::string& m : messages_) {
+      if (!out.empty()) out += "; ";
+      out += m;
+    }
+    return out;
+  }
+
+ private:
+  std::vector<std::string> messages_;
+};
+
+/// console_bridge has one global output handler; loading from several threads swaps it in turn.
+std::mutex& console_mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
+/// Line numbers of the <joint> and <link> elements, for error messages.
+struct XmlLines {
+  std::map<std::string, int> joint;
+  std::map<std::string, int> link;
+  int of_joint(const std::string& name) const {
+    auto it = joint.find(name);
+    return it == joint.end() ? 0 : it->second;
+  }
+  int of_link(const std::string& name) const {
+    auto it = link.find(name);
+    return it == link.end() ? 0 : it->second;
+  }
+};
+
+/// Parses the raw XML (for syntax errors with line numbers and checks urdfdom reports poorly).
+XmlLines scan_xml(const std::string& xml, const std::string& source) {
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  if (doc.Error()) {
+    fail(source, doc.ErrorRow(), std::string("XML parse error: ") + doc.ErrorDesc());
+  }
+  const TiXmlElement* robot = doc.RootElement();
+  if (robot == nullptr) fail(source, 0, "XML parse error: no root element");
+  if (std::string(robot->Value()) != "robot") {
+    fail(source, robot->Row(),
+         std::string("root element is <") + robot->Value() + ">, expected <robot>");
+  }
+  XmlLines lines;
+  for (const TiXmlElement* e = robot->FirstChildElement("link"); e != nullptr;
+       e = e->NextSiblingElement("link")) {
+    if (const char* name = e->Attribute("name")) lines.link.emplace(name, e->Row());
+  }
+  for (const TiXmlElement* e = robot->FirstChildElement("joint"); e != nullptr;
+       e = e->NextSiblingElement("joint")) {
+    const char* name = e->Attribute("name");
+    const char* type = e->Attribute("type");
+    if (name == nullptr) continue;  // urdfdom reports it
+    lines.joint.emplace(name, e->Row());
+    const std::string type_str = type ? type : "";
+    if ((type_str == "revolute" || type_str == "prismatic") &&
+        e->FirstChildElement("limit") == nullptr) {
+      fail(source, e->Row(),
+           std::string("joint '") + name + "' (type " + type_str +
+               ") has no <limit> element; expected <limit lower=\"...\" upper=\"...\" "
+               "velocity=\"...\" effort=\"...\"/> in radians and rad/s");
+    }
+  }
+  return lines;
+}
+
+urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::string& source) {
+  std::lock_guard<std::mutex> lock(console_mutex());
+  ConsoleCapture capture;
+  console_bridge::useOutputHandler(&capture);
+  urdf::ModelInterfaceSharedPtr model;
+  std::string exception_text;
+  try {
+    model = urdf::parseURDF(xml);
+  } catch (const std::exception& e) {
+    exception_text = e.what();
+  }
+  console_bridge::restorePreviousOutputHandler();
+  if (!model) {
+    std::string why = capture.joined();
+    if (!exception_text.empty()) why += (why.empty() ? "" : "; ") + exception_text;
+    if (why.empty()) why = "urdfdom gave no reason";
+    fail(source, 0, "URDF parse failed: " + why);
+  }
+  return model;
+}
+
+int link_depth(const urdf::LinkConstSharedPtr& link) {
+  int depth = 0;
+  for (auto l = link->getParent(); l; l = l->getParent()) ++depth;
+  return depth;
+}
+
+/// True when `ancestor` is `link` or one of its ancestors.
+bool is_ancestor_or_self(const urdf::LinkConstSharedPtr& ancestor,
+                         const urdf::LinkConstSharedPtr& link) {
+  for (urdf::LinkConstSharedPtr l = link; l; l = l->getParent()) {
+    if (l == ancestor) return true;
+  }
+  return false;
+}
+
+/// Pose of `link` in `ancestor`, composing the (fixed) joint origins in between.
+Eigen::Isometry3d pose_in_ancestor(const urdf::LinkConstSharedPtr& ancestor,
+                                   const urdf::LinkConstSharedPtr& link) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  for (urdf::LinkConstSharedPtr l = link; l && l != ancestor; l = l->getParent()) {
+    X = to_isometry(l->parent_joint->parent_to_joint_origin_transform) * X;
+  }
+  return X;
+}
+
+LinkInertial to_inertial(const urdf::Inertial& in) {
+  LinkInertial out;
+  out.mass_kg = in.mass;
+  const Eigen::Isometry3d X_LI = to_isometry(in.origin);
+  out.p_LCom = X_LI.translation();
+  Eigen::Matrix3d I_I;
+  I_I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+  out.I_Com = X_LI.linear() * I_I * X_LI.linear().transpose();
+  return out;
+}
+
+/// Adds `b` (expressed in a's link frame) to `a`, with the parallel axis theorem.
+LinkInertial lump(const LinkInertial& a, const LinkInertial& b) {
+  const double m = a.mass_kg + b.mass_kg;
+  if (m <= 0.0) return a;
+  LinkInertial out;
+  out.mass_kg = m;
+  out.p_LCom = (a.mass_kg * a.p_LCom + b.mass_kg * b.p_LCom) / m;
+  auto shifted = [&](const LinkInertial& part) {
+    const Eigen::Vector3d d = part.p_LCom - out.p_LCom;
+    return Eigen::Matrix3d(part.I_Com +
+                           part.mass_kg *
+                               (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose()));
+  };
+  out.I_Com = shifted(a) + shifted(b);
+  return out;
+}
+
+Eigen::Vector2d unit(double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); }
+
+}  // namespace
+
+const char* to_string(IkStatus status) {
+  switch (status) {
+    case IkStatus::kOk:
+      return "ok";
+    case IkStatus::kUnreachable:
+      return "unreachable";
+    case IkStatus::kOutOfLimits:
+      return "out_of_limits";
+    case IkStatus::kInvalidInput:
+      return "invalid_input";
+  }
+  return "unknown";
+}
+
+double wrap_angle(double angle_rad) {
+  if (!std::isfinite(angle_rad)) return angle_rad;
+  double a = std::remainder(angle_rad, kTwoPi);  // [-pi, pi]
+  if (a <= -kPi) a += kTwoPi;
+  return a;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Loading
+
+Backhoe Backhoe::from_urdf_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    fail(path, 0, "cannot read URDF file: it is a directory");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, 0, std::string("cannot open URDF file: ") + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) fail(path, 0, std::string("cannot read URDF file: ") + std::strerror(errno));
+  return from_urdf_string(text.str(), path);
+}
+
+Backhoe Backhoe::from_urdf_string(const std::string& xml, const std::string& source_name) {
+  const std::string& src = source_name;
+  const XmlLines lines = scan_xml(xml, src);
+  const urdf::ModelInterfaceSharedPtr model = parse_urdf(xml, src);
+
+  Backhoe robot;
+  robot.name_ = model->getName();
+  robot.source_ = source_name;
+  robot.urdf_xml_ = xml;
+
+  const urdf::LinkConstSharedPtr root = model->getRoot();
+  if (!root) fail(src, 0, "URDF has no root link");
+
+  // The four actuated joints, in chain order.
+  std::vector<urdf::JointConstSharedPtr> moving;
+  for (const auto& [name, joint] : model->joints_) {
+    if (joint->type != urdf::Joint::FIXED) moving.push_back(joint);
+  }
+  auto child_of = [&](const urdf::JointConstSharedPtr& j) {
+    return urdf::LinkConstSharedPtr(model->getLink(j->child_link_name));
+  };
+  auto parent_of = [&](const urdf::JointConstSharedPtr& j) {
+    return urdf::LinkConstSharedPtr(model->getLink(j->parent_link_name));
+  };
+  // Chain order; ties (only possible on a branched tree) in document order, for stable messages.
+  std::sort(moving.begin(), moving.end(), [&](const auto& a, const auto& b) {
+    const int da = link_depth(child_of(a)), db = link_depth(child_of(b));
+    if (da != db) return da < db;
+    const int la = lines.of_joint(a->name), lb = lines.of_joint(b->name);
+    return la != lb ? la < lb : a->name < b->name;
+  });
+  if (moving.size() != static_cast<size_t>(kNumJoints)) {
+    std::string names;
+    for (const auto& j : moving) names += (names.empty() ? "" : ", ") + ("'" + j->name + "'");
+    fail(src, 0,
+         "found " + std::to_string(moving.size()) + " non-fixed joints (" +
+             (names.empty() ? std::string("none") : names) +
+             "); a backhoe needs exactly 4 (swing, boom, stick, bucket) in a single chain from "
+             "the root link '" +
+             root->name + "'");
+  }
+  for (int k = 1; k < kNumJoints; ++k) {
+    if (!is_ancestor_or_self(child_of(moving[k - 1]), parent_of(moving[k]))) {
+      fail(src, lines.of_joint(moving[k]->name),
+           "joints '" + moving[k - 1]->name + "' and '" + moving[k]->name +
+               "' are on different branches; the 4 non-fixed joints must form a single chain "
+               "from the root link '" +
+               root->name + "'");
+    }
+  }
+
+  for (int k = 0; k < kNumJoints; ++k) {
+    const urdf::JointConstSharedPtr& j = moving[k];
+    const int line = lines.of_joint(j->name);
+    if (j->type != urdf::Joint::REVOLUTE) {
+      fail(src, line,
+           "joint '" + j->name + "' is " + joint_type_name(j->type) +
+               "; every actuated joint (swing, boom, stick, bucket) must be revolute");
+    }
+    if (!j->limits) fail(src, line, "joint '" + j->name + "' has no <limit> element");
+    const urdf::JointLimits& lim = *j->limits;
+    if (!std::isfinite(lim.lower) || !std::isfinite(lim.upper) || !(lim.lower < lim.upper)) {
+      fail(src, line,
+           "joint '" + j->name + "' has lower limit " + fmt(lim.lower) + " rad (" +
+               fmt_deg(lim.lower) + ") >= upper limit " + fmt(lim.upper) + " rad (" +
+               fmt_deg(lim.upper) + "); expected lower < upper, in radians");
+    }
+    if (!std::isfinite(lim.velocity) || !(lim.velocity > 0.0)) {
+      fail(src, line,
+           "joint '" + j->name + "' has velocity limit " + fmt(lim.velocity) +
+               " rad/s; expected > 0");
+    }
+    const Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
+    if (!(axis.norm() > 1e-12)) fail(src, line, "joint '" + j->name + "' has a zero axis");
+
+    robot.joint_names_[k] = j->name;
+    robot.limits_[k] = JointLimits{lim.lower, lim.upper, lim.velocity, lim.effort};
+    const urdf::LinkConstSharedPtr previous = k == 0 ? root : child_of(moving[k - 1]);
+    robot.joints_[k].X_PJ =
+        pose_in_ancestor(previous, parent_of(j)) * to_isometry(j->parent_to_joint_origin_transform);
+    robot.joints_[k].axis_J = axis.normalized();
+  }
+
+  // Link frames: root, the child of each actuated joint, and the bucket tip.
+  std::array<urdf::LinkConstSharedPtr, kNumLinks> links;
+  links[0] = root;
+  for (int k = 0; k < kNumJoints; ++k) links[k + 1] = child_of(moving[k]);
+  const urdf::LinkConstSharedPtr bucket = links[static_cast<int>(LinkId::kBucket)];
+  const urdf::LinkConstSharedPtr tip = model->getLink("bucket_tip");
+  if (!tip) {
+    fail(src, 0,
+         "no link named 'bucket_tip'; the bucket link '" + bucket->name +
+             "' needs a 'bucket_tip' frame (cutting edge) attached by a fixed joint");
+  }
+  if (tip == bucket || !is_ancestor_or_self(bucket, tip)) {
+    const std::string parent = tip->getParent() ? tip->getParent()->name : std::string("none");
+    fail(src, lines.of_link("bucket_tip"),
+         "link 'bucket_tip' is not attached to the bucket link '" + bucket->name +
+             "' by a fixed joint (its parent link is '" + parent + "')");
+  }
+  links[static_cast<int>(LinkId::kBucketTip)] = tip;
+  robot.X_BucketTip_ = pose_in_ancestor(bucket, tip);
+  for (int i = 0; i < kNumLinks; ++i) robot.link_names_[i] = links[i]->name;
+
+  // Axis directions at q = 0, in the base frame.
+  {
+    const LinkPoses X0 = robot.forward_kinematics(Eigen::Vector4d::Zero());
+    auto axis_B = [&](int k) {
+      return Eigen::Vector3d(X0[k + 1].linear() * robot.joints_[k].axis_J);
+    };
+    const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d a_swing = axis_B(0);
+    if (a_swing.cross(up).norm() > kAxisTolerance) {
+      fail(src, lines.of_joint(robot.joint_names_[0]),
+           "joint '" + robot.joint_names_[0] + "' axis in the base frame '" + root->name +
+               "' at q = 0 is " + fmt(a_swing, 9) +
+               "; the first (swing) joint must turn about a vertical axis, parallel to the base "
+               "z axis");
+    }
+    const Eigen::Vector3d a_boom = axis_B(1);
+    if (std::abs(a_boom.dot(up)) > kAxisTolerance) {
+      fail(src, lines.of_joint(robot.joint_names_[1]),
+           "joint '" + robot.joint_names_[1] + "' axis in the base frame at q = 0 is " +
+               fmt(a_boom, 9) +
+               ", which is not horizontal; the boom axis must be perpendicular "
+               "to the swing axis");
+    }
+    for (int k = 2; k < kNumJoints; ++k) {
+      const Eigen::Vector3d a = axis_B(k);
+      if (a.cross(a_boom).norm() > kAxisTolerance) {
+        fail(src, lines.of_joint(robot.joint_names_[k]),
+             "joint '" + robot.joint_names_[k] + "' axis in the base frame at q = 0 is " +
+                 fmt(a, 9) + ", not parallel to the boom axis " + fmt(a_boom, 9) +
+                 " (antiparallel is fine); boom, stick and bucket must turn about parallel "
+                 "horizontal axes");
+      }
+    }
+  }
+
+  // Which LinkId each URDF link rides on: the nearest of the six frames at or above it.
+  auto body_of = [&](urdf::LinkConstSharedPtr l) {
+    for (; l; l = l->getParent()) {
+      for (int i = kNumLinks - 1; i >= 0; --i) {
+        if (links[i] == l) return std::make_pair(i, l);
+      }
+    }
+    return std::make_pair(0, root);  // unreachable: every link descends from the root
+  };
+  std::vector<urdf::LinkSharedPtr> all_links;
+  model->getLinks(all_links);
+  std::sort(all_links.begin(), all_links.end(), [&](const auto& a, const auto& b) {
+    const int la = lines.of_link(a->name), lb = lines.of_link(b->name);
+    return la != lb ? la < lb : a->name < b->name;
+  });
+  for (int i = 0; i < kNumLinks; ++i) {
+    if (links[i]->inertial) robot.inertials_[i] = to_inertial(*links[i]->inertial);
+  }
+  for (const urdf::LinkSharedPtr& l : all_links) {
+    const auto [body, body_link] = body_of(l);
+    const Eigen::Isometry3d X_BodyL = pose_in_ancestor(body_link, l);
+    if (body_link != l && l->inertial) {
+      LinkInertial part = to_inertial(*l->inertial);
+      part.p_LCom = X_BodyL * part.p_LCom;
+      part.I_Com = X_BodyL.linear() * part.I_Com * X_BodyL.linear().transpose();
+      robot.inertials_[body] = lump(robot.inertials_[body], part);
+    }
+    std::vector<urdf::CollisionSharedPtr> collisions = l->collision_array;
+    if (collisions.empty() && l->collision) collisions.push_back(l->collision);
+    for (size_t c = 0; c < collisions.size(); ++c) {
+      const urdf::Collision& col = *collisions[c];
+      LinkShape shape;
+      shape.link = static_cast<LinkId>(body);
+      shape.name = col.name.empty() ? l->name + "_" + std::to_string(c) : col.name;
+      shape.X_LS = X_BodyL * to_isometry(col.origin);
+      if (!col.geometry) {
+        fail(src, lines.of_link(l->name),
+             "link '" + l->name + "' collision '" + shape.name + "' has no geometry");
+      }
+      switch (col.geometry->type) {
+        case urdf::Geometry::BOX: {
+          const auto& box = static_cast<const urdf::Box&>(*col.geometry);
+          shape.type = LinkShape::Type::kBox;
+          shape.size = Eigen::Vector3d(box.dim.x, box.dim.y, box.dim.z);
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto& cyl = static_cast<const urdf::Cylinder&>(*col.geometry);
+          shape.type = LinkShape::Type::kCylinder;
+          shape.size = Eigen::Vector3d(cyl.radius, cyl.length, 0.0);
+          break;
+        }
+        case urdf::Geometry::SPHERE: {
+          const auto& sphere = static_cast<const urdf::Sphere&>(*col.geometry);
+          shape.type = LinkShape::Type::kSphere;
+          shape.size = Eigen::Vector3d(sphere.radius, 0.0, 0.0);
+          break;
+        }
+        case urdf::Geometry::MESH: {
+          const auto& mesh = static_cast<const urdf::Mesh&>(*col.geometry);
+          fail(src, lines.of_link(l->name),
+               "link '" + l->name + "' collision '" + shape.name + "' is a mesh ('" +
+                   mesh.filename +
+                   "'); mesh collision geometry is unsupported, use box, cylinder or sphere "
+                   "primitives");
+        }
+      }
+      robot.shapes_.push_back(shape);
+    }
+  }
+  for (int i = static_cast<int>(LinkId::kUpper); i <= static_cast<int>(LinkId::kBucket); ++i) {
+    const bool has_shape =
+        std::any_of(robot.shapes_.begin(), robot.shapes_.end(), [&](const LinkShape& s) {
+          return static_cast<int>(s.link) == i ||
+                 (i == static_cast<int>(LinkId::kBucket) && s.link == LinkId::kBucketTip);
+        });
+    if (!has_shape) {
+      fail(src, lines.of_link(links[i]->name),
+           "link '" + links[i]->name + "' (moved by joint '" + robot.joint_names_[i - 1] +
+               "') has no collision geometry; every moving link needs at least one <collision> "
+               "box, cylinder or sphere");
+    }
+  }
+
+  robot.compute_planar_model();
+  return robot;
+}
+
+void Backhoe::compute_planar_model() {
+  const LinkPoses X0 = forward_kinematics(Eigen::Vector4d::Zero());
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  auto axis_B = [&](int k) { return Eigen::Vector3d(X0[k + 1].linear() * joints_[k].axis_J); };
+
+  swing_point_ = X0[static_cast<int>(LinkId::kUpper)].translation();
+  swing_axis_ = up;
+  swing_sign_ = axis_B(0).dot(up) > 0.0 ? 1.0 : -1.0;
+
+  // The loader accepted the axes within kAxisTolerance; the model uses the exact directions.
+  Eigen::Vector3d a2 = axis_B(1);
+  a2 -= up * up.dot(a2);
+  e_a0_ = a2.normalized();
+  e_r0_ = up.cross(e_a0_);
+
+  auto in_plane = [&](LinkId id) {
+    const Eigen::Vector3d d = X0[static_cast<int>(id)].translation() - swing_point_;
+    return Eigen::Vector2d(d.dot(e_r0_), d.dot(up));
+  };
+  p2_ = in_plane(LinkId::kBoom);
+  const Eigen::Vector2d p3 = in_plane(LinkId::kStick);
+  const Eigen::Vector2d p4 = in_plane(LinkId::kBucket);
+  const Eigen::Vector2d pt = in_plane(LinkId::kBucketTip);
+  lateral_offset_ =
+      (X0[static_cast<int>(LinkId::kBucketTip)].translation() - swing_point_).dot(e_a0_);
+
+  const std::array<Eigen::Vector2d, 3> segments = {p3 - p2_, p4 - p3, pt - p4};
+  for (int i = 0; i < 3; ++i) {
+    len_[i] = segments[i].norm();
+    alpha0_[i] = len_[i] > 0.0 ? std::atan2(segments[i].y(), segments[i].x()) : 0.0;
+  }
+  for (int i = 0; i < 2; ++i) {
+    if (len_[i] < 1e-6) {
+      fail(source_, 0,
+           std::string(i == 0 ? "boom" : "stick") + " length (joint '" + joint_names_[i + 1] +
+               "' to joint '" + joint_names_[i + 2] + "', in the arm plane) is " + fmt(len_[i]) +
+               " m; expected a positive length");
+    }
+  }
+
+  psi_coeff_ = Eigen::Vector4d::Zero();
+  for (int k = 1; k < kNumJoints; ++k) psi_coeff_[k] = axis_B(k).dot(e_a0_) > 0.0 ? 1.0 : -1.0;
+
+  const Eigen::Vector3d x_T = X0[static_cast<int>(LinkId::kBucketTip)].linear().col(0);
+  const Eigen::Vector2d x_T_plane(x_T.dot(e_r0_), x_T.dot(up));
+  if (x_T_plane.norm() < 1e-6) {
+    fail(source_, 0,
+         "the bucket_tip frame's x axis " + fmt(x_T, 9) +
+             " at q = 0 is parallel to the boom axis, so the bucket angle psi is undefined");
+  }
+  psi_offset_ = wrap_angle(std::atan2(x_T_plane.y(), x_T_plane.x()));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Queries
+
+bool Backhoe::within_limits(const Eigen::Vector4d& q, double tol_rad) const {
+  for (int i = 0; i < kNumJoints; ++i) {
+    if (!std::isfinite(q[i])) return false;
+    if (q[i] < limits_[i].lower_rad - tol_rad || q[i] > limits_[i].upper_rad + tol_rad) {
+      return false;
+    }
+  }
+  return true;
+}
+
+LinkPoses Backhoe::forward_kinematics(const Eigen::Vector4d& q) const {
+  LinkPoses X;
+  X[0] = Eigen::Isometry3d::Identity();
+  for (int k = 0; k < kNumJoints; ++k) {
+    X[k + 1] = X[k] * joints_[k].X_PJ * Eigen::AngleAxisd(q[k], joints_[k].axis_J);
+  }
+  X[static_cast<int>(LinkId::kBucketTip)] = X[static_cast<int>(LinkId::kBucket)] * X_BucketTip_;
+  return X;
+}
+
+Eigen::Isometry3d Backhoe::tip_pose(const Eigen::Vector4d& q) const {
+  return forward_kinematics(q)[static_cast<int>(LinkId::kBucketTip)];
+}
+
+TaskPose Backhoe::task_pose(const Eigen::Vector4d& q) const {
+  TaskPose pose;
+  pose.p = tip_pose(q).translation();
+  pose.psi = psi_offset_ + psi_coeff_.dot(q);
+  return pose;
+}
+
+double Backhoe::max_reach() const {
+  const double r = std::abs(p2_.x()) + len_[0] + len_[1] + len_[2];
+  return std::hypot(r, lateral_offset_);
+}
+
+Eigen::Matrix<double, 6, 4> Backhoe::geometric_jacobian(const Eigen::Vector4d& q, LinkId link,
+                                                        const Eigen::Vector3d& p_L) const {
+  const LinkPoses X = forward_kinematics(q);
+  const int index = static_cast<int>(link);
+  const Eigen::Vector3d p = X[index] * p_L;
+  Eigen::Matrix<double, 6, 4> J = Eigen::Matrix<double, 6, 4>::Zero();
+  // Joint k moves link frames k + 1 and later (the tip frame rides on the bucket).
+  for (int k = 0; k < kNumJoints && k + 1 <= index; ++k) {
+    const Eigen::Vector3d z = X[k + 1].linear() * joints_[k].axis_J;
+    const Eigen::Vector3d o = X[k + 1].translation();
+    J.block<3, 1>(0, k) = z.cross(p - o);
+    J.block<3, 1>(3, k) = z;
+  }
+  return J;
+}
+
+Eigen::Matrix4d Backhoe::task_jacobian(const Eigen::Vector4d& q) const {
+  Eigen::Matrix4d J;
+  J.topRows<3>() = geometric_jacobian(q, LinkId::kBucketTip).topRows<3>();
+  J.row(3) = psi_coeff_.transpose();
+  return J;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inverse kinematics
+
+std::vector<Eigen::Vector4d> Backhoe::inverse_kinematics_all(const TaskPose& pose) const {
+  std::vector<Eigen::Vector4d> out;
+  if (!pose.p.allFinite() || !std::isfinite(pose.psi)) return out;
+  std::string why;
+  for (const auto& s : solve_ik(pose, 0.0, &why)) {
+    Eigen::Vector4d q = s.q;
+    for (int i = 0; i < kNumJoints; ++i) q[i] = wrap_angle(q[i]);
+    out.push_back(q);
+  }
+  return out;
+}
+
+std::vector<Backhoe::IkCandidate> Backhoe::solve_ik(const TaskPose& pose, double swing_hint,
+                                                    std::string* why_unreachable) const {
+  const Eigen::Vector3d up = swing_axis_;
+  const Eigen::Vector3d e_t0 = up.cross(e_r0_);  // = -e_a0_
+  const Eigen::Vector3d d = pose.p - swing_point_;
+  const double h = d.dot(up);
+  const double x0 = d.dot(e_r0_);
+  const double y0 = d.dot(e_t0);
+  const double rho = std::hypot(x0, y0);
+  const double lat = lateral_offset_;
+  const double L1 = len_[0], L2 = len_[1], L3 = len_[2];
+
+  std::vector<IkCandidate> out;
+  if (rho < std::abs(lat) * (1.0 - kCosineSlack)) {
+    *why_unreachable = "the tip is " + fmt(rho) +
+                       " m from the swing axis, closer than the lateral offset " +
+                       fmt(std::abs(lat)) + " m of the arm plane";
+    return out;
+  }
+  const double rr = std::sqrt(std::max(0.0, rho * rho - lat * lat));
+  // On the swing axis with no lateral offset every swing angle works: keep the hint.
+  const bool swing_free = rho < 1e-12 && std::abs(lat) < 1e-12;
+  const double beta = alpha0_[2] + (pose.psi - psi_offset_);
+  const double c1 = psi_coeff_[1], c2 = psi_coeff_[2], c3 = psi_coeff_[3];
+
+  std::array<double, 2> wrist_distance{};
+  for (int branch = 0; branch < 2; ++branch) {
+    const double r = branch == 0 ? rr : -rr;
+    // Swing phi turns (r, -lat) in the (e_r, e_t) frame onto (x0, y0).
+    double phi = std::atan2(y0, x0) - std::atan2(-lat, r);
+    if (swing_free) phi = swing_hint * swing_sign_ + (branch == 0 ? 0.0 : kPi);
+    const double q0 = swing_sign_ * phi;
+
+    const Eigen::Vector2d w = Eigen::Vector2d(r, h) - L3 * unit(beta);
+    const Eigen::Vector2d dw = w - p2_;
+    const double D = dw.norm();
+    wrist_distance[branch] = D;
+    double c = (D * D - L1 * L1 - L2 * L2) / (2.0 * L1 * L2);
+    if (c > 1.0 + kCosineSlack || c < -1.0 - kCosineSlack) continue;
+    c = std::clamp(c, -1.0, 1.0);
+    const double g = std::acos(c);
+    for (const double gamma : {g, -g}) {
+      const double a1 =
+          std::atan2(dw.y(), dw.x()) - std::atan2(L2 * std::sin(gamma), L1 + L2 * std::cos(gamma));
+      IkCandidate cand;
+      cand.backward = branch == 1;
+      cand.q[0] = q0;
+      cand.q[1] = c1 * (a1 - alpha0_[0]);
+      cand.q[2] = c2 * (gamma - (alpha0_[1] - alpha0_[0]));
+      cand.q[3] = c3 * (pose.psi - psi_offset_ - c1 * cand.q[1] - c2 * cand.q[2]);
+      const bool duplicate = std::any_of(out.begin(), out.end(), [&](const IkCandidate& o) {
+        for (int i = 0; i < kNumJoints; ++i) {
+          if (std::abs(wrap_angle(o.q[i] - cand.q[i])) > 1e-12) return false;
+        }
+        return true;
+      });
+      if (!duplicate) out.push_back(cand);
+    }
+  }
+  if (out.empty()) {
+    const double d_max = L1 + L2, d_min = std::abs(L1 - L2);
+    const double d_near = std::min(wrist_distance[0], wrist_distance[1]);
+    const double d_far = std::max(wrist_distance[0], wrist_distance[1]);
+    const char* which = d_near > d_max  ? "too far from"
+                        : d_far < d_min ? "too close to"
+                                        : "out of range of";
+    std::string why = "the bucket pivot (tip minus bucket length " + fmt(L3) +
+                      " m along psi) would be " + fmt(wrist_distance[0]) +
+                      " m (forward reach) or " + fmt(wrist_distance[1]) +
+                      " m (backward reach) from the boom pivot: " + which +
+                      " it, the boom + stick span " + fmt(d_min) + " .. " + fmt(d_max) + " m";
+    if (rho > max_reach()) {
+      why = "the tip is " + fmt(rho) + " m from the swing axis, beyond the maximum reach " +
+            fmt(max_reach()) + " m; " + why;
+    }
+    *why_unreachable = why;
+  }
+  return out;
+}
+
+IkResult Backhoe::inverse_kinematics(const TaskPose& pose,
+                                     const std::optional<Eigen::Vector4d>& q_ref) const {
+  IkResult result;
+  {
+    static const char* kNames[] = {"p.x", "p.y", "p.z", "psi"};
+    const std::array<double, 4> values = {pose.p.x(), pose.p.y(), pose.p.z(), pose.psi};
+    for (int i = 0; i < 4; ++i) {
+      if (!std::isfinite(values[i])) {
+        result.status = IkStatus::kInvalidInput;
+        result.message = std::string("invalid IK input: ") + kNames[i] + " = " + fmt(values[i]) +
+                         " is not finite (" + fmt_pose(pose) + ")";
+        return result;
+      }
+    }
+    if (q_ref && !q_ref->allFinite()) {
+      for (int i = 0; i < kNumJoints; ++i) {
+        if (!std::isfinite((*q_ref)[i])) {
+          result.status = IkStatus::kInvalidInput;
+          result.message = "invalid IK input: q_ref[" + std::to_string(i) + "] ('" +
+                           joint_names_[i] + "') = " + fmt((*q_ref)[i]) + " is not finite";
+          return result;
+        }
+      }
+    }
+  }
+
+  Eigen::Vector4d ref;
+  for (int i = 0; i < kNumJoints; ++i) {
+    ref[i] = q_ref ? (*q_ref)[i] : 0.5 * (limits_[i].lower_rad + limits_[i].upper_rad);
+  }
+  std::string why;
+  const std::vector<IkCandidate> raw = solve_ik(pose, ref[0], &why);
+  if (raw.empty()) {
+    result.status = IkStatus::kUnreachable;
+    result.message = "pose " + fmt_pose(pose) + " is unreachable: " + why;
+    return result;
+  }
+
+  // Joint distances weighted by the time each joint needs at its velocity limit.
+  auto distance = [&](const Eigen::Vector4d& q) {
+    double sum = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double dq = i == 0 ? wrap_angle(q[i] - ref[i]) : q[i] - ref[i];
+      sum += std::pow(dq / limits_[i].velocity_rad_s, 2);
+    }
+    return sum;
+  };
+  // Sum of limit violations [rad], for choosing which failing candidate to describe.
+  auto violation = [&](const Eigen::Vector4d& q) {
+    double sum = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      sum +=
+          std::max(0.0, limits_[i].lower_rad - q[i]) + std::max(0.0, q[i] - limits_[i].upper_rad);
+    }
+    return sum;
+  };
+
+  std::vector<std::pair<Eigen::Vector4d, bool>> wrapped;  // (q, backward)
+  for (const IkCandidate& c : raw) {
+    Eigen::Vector4d q;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double lo = limits_[i].lower_rad, hi = limits_[i].upper_rad;
+      double a = wrap_angle(c.q[i]);
+      // Every 2 pi multiple that lands inside the limits; keep the one nearest the reference.
+      const double k_lo = std::ceil((lo - 1e-9 - a) / kTwoPi);
+      const double k_hi = std::floor((hi + 1e-9 - a) / kTwoPi);
+      double best = a;
+      double best_d = std::numeric_limits<double>::infinity();
+      for (double k = k_lo; k <= k_hi && k - k_lo < 64; k += 1.0) {
+        const double v = a + k * kTwoPi;
+        if (std::abs(v - ref[i]) < best_d) {
+          best_d = std::abs(v - ref[i]);
+          best = v;
+        }
+      }
+      q[i] = best;
+    }
+    wrapped.emplace_back(q, c.backward);
+  }
+
+  const std::pair<Eigen::Vector4d, bool>* best = nullptr;
+  for (const auto& w : wrapped) {
+    if (!within_limits(w.first)) continue;
+    if (best == nullptr || distance(w.first) < distance(best->first)) best = &w;
+  }
+  if (best != nullptr) {
+    result.status = IkStatus::kOk;
+    result.q = best->first;
+    return result;
+  }
+
+  const std::pair<Eigen::Vector4d, bool>* nearest = &wrapped.front();
+  for (const auto& w : wrapped) {
+    if (violation(w.first) < violation(nearest->first)) nearest = &w;
+  }
+  std::string violated;
+  for (int i = 0; i < kNumJoints; ++i) {
+    const double v = nearest->first[i];
+    const JointLimits& lim = limits_[i];
+    std::string part;
+    if (v < lim.lower_rad) {
+      part = "joint '" + joint_names_[i] + "' = " + fmt_deg(v) + " is below its lower limit " +
+             fmt_deg(lim.lower_rad);
+    } else if (v > lim.upper_rad) {
+      part = "joint '" + joint_names_[i] + "' = " + fmt_deg(v) + " is above its upper limit " +
+             fmt_deg(lim.upper_rad);
+    }
+    if (!part.empty()) violated += (violated.empty() ? "" : ", ") + part;
+  }
+  result.status = IkStatus::kOutOfLimits;
+  result.message = "pose " + fmt_pose(pose) +
+                   " is reachable but not within the joint limits: " + "of " +
+                   std::to_string(wrapped.size()) + " solutions the nearest (" +
+                   (nearest->second ? "backward" : "forward") + " reach) violates " + violated;
+  return result;
+}
+
+}  // namespace backhoe

@@ -1,0 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# backhoe_add_test(NAME SOURCES ... DEPS ...): one GoogleTest binary per area, every TEST
+# registered with CTest. Tests find data through these compile definitions, never through cwd.
+function(backhoe_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main backhoe_warnings)
+  target_compile_definitions(${name} PRIVATE
+    BACKHOE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    BACKHOE_SCENES_DIR="${BACKHOE_SCENES_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+backhoe_add_test(robot_test SOURCES robot/kinematics_test.cpp robot/urdf_loader_test.cpp
+  DEPS backhoe::robot)
+# The shipped robots are valid URDF for the reference parser's own tool too.
+find_program(CHECK_URDF check_urdf)
+if(CHECK_URDF)
+  foreach(robot backhoe compact_backhoe)
+    add_test(NAME check_urdf.${robot}
+             COMMAND ${CHECK_URDF} ${BACKHOE_SCENES_DIR}/robots/${robot}.urdf)
+  endforeach()
+endif()
+
