@@ -39,6 +39,7 @@ endfunction()
 set(BACKHOE_SCENES_DIR "${PROJECT_SOURCE_DIR}/scenes")
 
 add_subdirectory(core/robot)
+add_subdirectory(core/scene)
 
 if(BACKHOE_BUILD_TESTS)
   enable_testing()

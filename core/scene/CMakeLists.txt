@@ -1,0 +1,3 @@
+backhoe_add_library(scene
+  SOURCES scene.cpp scene_mesh.cpp
+  DEPS backhoe::robot yaml-cpp)

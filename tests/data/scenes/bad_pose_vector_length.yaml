@@ -1,0 +1,14 @@
+format_version: 1
+name: bad_pose_vector_length
+robot:
+  urdf: robot.urdf
+  initial_joints_deg: [0, 30, 90, 30]
+terrain:
+  origin: [-5, -5]
+  size: [10, 10]
+  resolution: 0.5
+obstacles:
+  - name: crate
+    shape: box
+    size: [1, 1, 1]
+    pose: {xyz: [0, 3], rpy_deg: [0, 0, 45]}

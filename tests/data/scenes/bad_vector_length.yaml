@@ -1,0 +1,9 @@
+format_version: 1
+name: bad_vector_length
+robot:
+  urdf: robot.urdf
+  initial_joints_deg: [0, 30, 90, 30]
+terrain:
+  origin: [-5, -5, 0]
+  size: [10, 10]
+  resolution: 0.5
