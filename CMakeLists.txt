@@ -40,6 +40,8 @@ set(BACKHOE_SCENES_DIR "${PROJECT_SOURCE_DIR}/scenes")
 
 add_subdirectory(core/robot)
 add_subdirectory(core/scene)
+add_subdirectory(core/collision)
+add_subdirectory(core/constraints)
 add_subdirectory(core/control)
 
 if(BACKHOE_BUILD_TESTS)

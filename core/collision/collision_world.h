@@ -1,0 +1,96 @@
+#pragma once
+/// @file
+/// The one collision interface planners see. Backends (the exact scene through FCL now; the
+/// perceived octree and the fast distance-field checker later) implement the protected virtuals;
+/// the public, non-virtual entry points count checks and apply the contact allowances uniformly.
+///
+/// Frames: W world; the robot base B sits at X_WB (from the scene). Configurations q are joint
+/// positions [rad] ordered swing, boom, stick, bucket.
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/robot/backhoe.h"
+
+namespace backhoe {
+
+/// Contacts a task phase permits. Digging is contact by design: during a dig phase the bucket
+/// may touch the terrain (soil); everything else still counts.
+struct ContactAllowance {
+  bool bucket_terrain = false;
+};
+
+/// One pair in contact (or, for self collision, two robot parts).
+struct Contact {
+  std::string robot_part;  ///< robot collision shape name, e.g. "bucket_floor"
+  std::string other;       ///< environment object name ("terrain", "truck", "pole") or robot part
+  bool self = false;       ///< true for robot-robot contacts
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  ///< a contact point in W [m]
+};
+
+struct CollisionResult {
+  bool valid = true;   ///< no forbidden contact and q admissible
+  std::string reason;  ///< why not valid ("NaN in q", "joint 'stick' outside limits", contacts)
+  std::vector<Contact> contacts;
+};
+
+/// Distance from a point to the nearest obstacle surface (for potential fields).
+struct PointProximity {
+  double distance_m = 0.0;  ///< >= 0; zero when the point is inside an obstacle
+  Eigen::Vector3d nearest_W = Eigen::Vector3d::Zero();
+  /// Unit direction of increasing distance at the point (away from the obstacle); zero if unknown.
+  Eigen::Vector3d gradient_W = Eigen::Vector3d::Zero();
+  std::string object;  ///< name of the nearest object
+};
+
+class CollisionWorld {
+ public:
+  virtual ~CollisionWorld() = default;
+  CollisionWorld(const CollisionWorld&) = delete;
+  CollisionWorld& operator=(const CollisionWorld&) = delete;
+
+  /// Backend name as used in experiments ("exact", ...).
+  virtual std::string name() const = 0;
+  const Backhoe& robot() const { return robot_; }
+  const Eigen::Isometry3d& X_WB() const { return X_WB_; }
+
+  /// True when q is finite, within the joint limits and the arm is free of forbidden contacts
+  /// with the environment and with itself. Counts one configuration check.
+  bool is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow = {}) const;
+  /// Checks the straight joint-space segment q0 -> q1 at a joint step of at most `resolution_rad`
+  /// (both ends included), in bisection order so a collision is found early.
+  bool is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1, double resolution_rad,
+                       const ContactAllowance& allow = {}) const;
+  /// Full report of what is wrong with q (all contacts), for results and debugging.
+  CollisionResult check(const Eigen::Vector4d& q, const ContactAllowance& allow = {}) const;
+  /// Smallest distance [m] between the arm and the environment (and between non-adjacent links),
+  /// ignoring allowed pairs; 0 in contact. NaN q gives NaN.
+  double clearance(const Eigen::Vector4d& q, const ContactAllowance& allow = {}) const;
+  /// Nearest obstacle to a point in W (environment only).
+  PointProximity nearest_obstacle(const Eigen::Vector3d& p_W) const;
+
+  /// Configuration checks made through is_valid / is_motion_valid since the last reset.
+  uint64_t check_count() const { return checks_.load(std::memory_order_relaxed); }
+  void reset_check_count() const { checks_.store(0, std::memory_order_relaxed); }
+
+ protected:
+  CollisionWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB);
+  /// q is finite and within limits when these are called.
+  virtual bool do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const = 0;
+  virtual void do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
+                        CollisionResult* result) const = 0;
+  virtual double do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const = 0;
+  virtual PointProximity do_nearest_obstacle(const Eigen::Vector3d& p_W) const = 0;
+
+ private:
+  /// Empty when q is admissible, otherwise why not (NaN, a joint outside its limits).
+  std::string admissibility(const Eigen::Vector4d& q) const;
+
+  const Backhoe& robot_;
+  Eigen::Isometry3d X_WB_;
+  mutable std::atomic<uint64_t> checks_{0};
+};
+
+}  // namespace backhoe

@@ -1,0 +1,42 @@
+#pragma once
+/// @file
+/// The exact-scene collision backend: the robot's link primitives against the scene's
+/// ground-truth triangle meshes (core/scene/scene_mesh.h) through FCL, plus self collision
+/// between non-adjacent links (bucket against boom and cab, stick against the cab, ...).
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/collision/collision_world.h"
+#include "core/scene/scene.h"
+#include "core/scene/scene_mesh.h"
+
+namespace backhoe {
+
+class FclSceneWorld final : public CollisionWorld {
+ public:
+  /// Builds BVHs (OBBRSS) of every scene mesh; the robot and the meshes must outlive nothing:
+  /// the world keeps its own copies of the geometry but refers to `robot`, which must outlive it.
+  FclSceneWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                const std::vector<TriangleMesh>& meshes);
+  /// Convenience: the scene's meshes and robot placement.
+  FclSceneWorld(const Backhoe& robot, const Scene& scene);
+  ~FclSceneWorld() override;
+
+  std::string name() const override { return "exact"; }
+  /// Names of the environment objects, in the order of the meshes given.
+  std::vector<std::string> object_names() const;
+
+ protected:
+  bool do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const override;
+  void do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
+                CollisionResult* result) const override;
+  double do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const override;
+  PointProximity do_nearest_obstacle(const Eigen::Vector3d& p_W) const override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace backhoe

@@ -1,0 +1,3 @@
+backhoe_add_library(constraints
+  SOURCES constraint_set.cpp
+  DEPS backhoe::robot backhoe::scene)
