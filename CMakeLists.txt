@@ -43,6 +43,7 @@ add_subdirectory(core/scene)
 add_subdirectory(core/collision)
 add_subdirectory(core/constraints)
 add_subdirectory(core/control)
+add_subdirectory(planners)
 
 if(BACKHOE_BUILD_TESTS)
   enable_testing()

@@ -20,6 +20,7 @@ backhoe_add_test(scene_test SOURCES scene/scene_loader_test.cpp scene/scene_mesh
 backhoe_add_test(control_test SOURCES control/trajectory_test.cpp DEPS backhoe::control)
 backhoe_add_test(collision_test SOURCES collision/fcl_scene_world_test.cpp
   DEPS backhoe::collision)
+backhoe_add_test(planners_test SOURCES planners/conformance_test.cpp DEPS backhoe::planners)
 # The shipped robots are valid URDF for the reference parser's own tool too.
 find_program(CHECK_URDF check_urdf)
 if(CHECK_URDF)

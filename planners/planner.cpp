@@ -1,0 +1,191 @@
+#include "planners/planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+namespace backhoe {
+namespace {
+
+std::string format_double(double v) {
+  std::ostringstream os;
+  os << std::setprecision(12) << v;
+  return os.str();
+}
+
+[[noreturn]] void bad_value(const std::string& name, const std::string& value,
+                            const std::string& expected) {
+  throw std::invalid_argument("parameter '" + name + "': got '" + value + "', expected " +
+                              expected);
+}
+
+double parse_double(const std::string& name, const std::string& text, const std::string& range) {
+  size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    bad_value(name, text, "a number in " + range);
+  }
+  if (used != text.size() || !std::isfinite(v)) bad_value(name, text, "a number in " + range);
+  return v;
+}
+
+}  // namespace
+
+const char* to_string(PlannerStatus status) {
+  switch (status) {
+    case PlannerStatus::kUnknown:
+      return "Unknown status";
+    case PlannerStatus::kInvalidStart:
+      return "Invalid start";
+    case PlannerStatus::kInvalidGoal:
+      return "Invalid goal";
+    case PlannerStatus::kUnrecognizedGoalType:
+      return "Unrecognized goal type";
+    case PlannerStatus::kTimeout:
+      return "Timeout";
+    case PlannerStatus::kApproximateSolution:
+      return "Approximate solution";
+    case PlannerStatus::kExactSolution:
+      return "Exact solution";
+    case PlannerStatus::kCrash:
+      return "Crash";
+    case PlannerStatus::kAbort:
+      return "Abort";
+    case PlannerStatus::kNoSolution:
+      return "No solution";
+  }
+  return "Unknown status";
+}
+
+bool Goal::satisfied_by(const Backhoe& robot, const Eigen::Vector4d& q_end) const {
+  const TaskPose reached = robot.task_pose(q_end);
+  return (reached.p - pose.p).norm() <= position_tolerance_m &&
+         std::abs(wrap_angle(reached.psi - pose.psi)) <= psi_tolerance_rad;
+}
+
+void ParamSet::declare_double(const std::string& name, double* field, double lo, double hi,
+                              const std::string& description) {
+  const std::string range = format_double(lo) + ":" + format_double(hi);
+  Param p;
+  p.info = {name, "double", "", range, description};
+  p.setter = [=](const std::string& text) {
+    const double v = parse_double(name, text, range);
+    if (v < lo || v > hi) bad_value(name, text, "a number in " + range);
+    *field = v;
+  };
+  p.getter = [=] { return format_double(*field); };
+  params_[name] = std::move(p);
+}
+
+void ParamSet::declare_int(const std::string& name, int* field, int lo, int hi,
+                           const std::string& description) {
+  const std::string range = std::to_string(lo) + ":" + std::to_string(hi);
+  Param p;
+  p.info = {name, "int", "", range, description};
+  p.setter = [=](const std::string& text) {
+    size_t used = 0;
+    long v = 0;
+    try {
+      v = std::stol(text, &used);
+    } catch (const std::exception&) {
+      bad_value(name, text, "an integer in " + range);
+    }
+    if (used != text.size() || v < lo || v > hi) bad_value(name, text, "an integer in " + range);
+    *field = static_cast<int>(v);
+  };
+  p.getter = [=] { return std::to_string(*field); };
+  params_[name] = std::move(p);
+}
+
+void ParamSet::declare_bool(const std::string& name, bool* field, const std::string& description) {
+  Param p;
+  p.info = {name, "bool", "", "0|1", description};
+  p.setter = [=](const std::string& text) {
+    if (text == "1" || text == "true") {
+      *field = true;
+    } else if (text == "0" || text == "false") {
+      *field = false;
+    } else {
+      bad_value(name, text, "0, 1, true or false");
+    }
+  };
+  p.getter = [=] { return std::string(*field ? "1" : "0"); };
+  params_[name] = std::move(p);
+}
+
+void ParamSet::declare_enum(const std::string& name, std::string* field,
+                            std::vector<std::string> choices, const std::string& description) {
+  std::string range;
+  for (const auto& c : choices) range += (range.empty() ? "" : "|") + c;
+  Param p;
+  p.info = {name, "enum", "", range, description};
+  p.setter = [=](const std::string& text) {
+    if (std::find(choices.begin(), choices.end(), text) == choices.end()) {
+      bad_value(name, text, "one of " + range);
+    }
+    *field = text;
+  };
+  p.getter = [=] { return *field; };
+  params_[name] = std::move(p);
+}
+
+void ParamSet::set(const std::string& name, const std::string& value) {
+  const auto it = params_.find(name);
+  if (it == params_.end()) {
+    std::string known;
+    for (const auto& [key, param] : params_) known += (known.empty() ? "" : ", ") + key;
+    throw std::invalid_argument("unknown parameter '" + name +
+                                "' (known: " + (known.empty() ? "none" : known) + ")");
+  }
+  it->second.setter(value);
+}
+
+std::string ParamSet::get(const std::string& name) const {
+  const auto it = params_.find(name);
+  if (it == params_.end()) throw std::invalid_argument("unknown parameter '" + name + "'");
+  return it->second.getter();
+}
+
+std::vector<ParamSet::Info> ParamSet::list() const {
+  std::vector<Info> out;
+  for (const auto& [name, param] : params_) {
+    Info info = param.info;
+    info.value = param.getter();
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+std::optional<PlanResult> check_start_and_goal(const PlanningProblem& problem,
+                                               Eigen::Vector4d* goal_q) {
+  const auto fail = [](PlannerStatus status, std::string message) {
+    PlanResult r;
+    r.status = status;
+    r.message = std::move(message);
+    return std::optional<PlanResult>(std::move(r));
+  };
+  const Eigen::Vector4d& q0 = problem.start.q;
+  const CollisionResult start = problem.world.check(q0, problem.allow);
+  if (!start.valid) return fail(PlannerStatus::kInvalidStart, "start: " + start.reason);
+  Eigen::Vector4d q1;
+  if (problem.goal.q) {
+    q1 = *problem.goal.q;
+    if (!problem.goal.satisfied_by(problem.robot, q1)) {
+      return fail(PlannerStatus::kInvalidGoal,
+                  "goal: the given goal configuration does not reach the goal pose");
+    }
+  } else {
+    const IkResult ik = problem.robot.inverse_kinematics(problem.goal.pose, q0);
+    if (!ik.ok()) return fail(PlannerStatus::kInvalidGoal, "goal: " + ik.message);
+    q1 = ik.q;
+  }
+  const CollisionResult goal = problem.world.check(q1, problem.allow);
+  if (!goal.valid) return fail(PlannerStatus::kInvalidGoal, "goal configuration: " + goal.reason);
+  *goal_q = q1;
+  return std::nullopt;
+}
+
+}  // namespace backhoe

@@ -1,0 +1,152 @@
+#pragma once
+/// @file
+/// The planner interface every planner implements, in OMPL's shape (a class per planner with
+/// solve / clear, typed string-keyed parameters with ranges, expected failure returned as a
+/// status and never thrown), with settings and results as plain value types in VAMP's manner.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/collision/collision_world.h"
+#include "core/constraints/constraint_set.h"
+#include "core/control/trajectory.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+
+namespace backhoe {
+
+/// OMPL's ompl::base::PlannerStatus values in the same order (so .log files and Planner Arena
+/// databases read the same), plus kNoSolution: the planner ran to completion and has no valid
+/// path (for example an interpolated path that collides or leaves the workspace).
+enum class PlannerStatus {
+  kUnknown = 0,
+  kInvalidStart,
+  kInvalidGoal,
+  kUnrecognizedGoalType,
+  kTimeout,
+  kApproximateSolution,
+  kExactSolution,
+  kCrash,
+  kAbort,
+  kNoSolution,
+};
+/// OMPL's wording: "Exact solution", "Invalid start", ..., plus "No solution".
+const char* to_string(PlannerStatus status);
+inline bool solved(PlannerStatus status) { return status == PlannerStatus::kExactSolution; }
+
+/// A task-space goal region: the bucket tip within `position_tolerance_m` of pose.p and psi
+/// within `psi_tolerance_rad` of pose.psi. `q` is the IK solution nearest the start, when any.
+struct Goal {
+  TaskPose pose;  ///< in the robot base frame
+  double position_tolerance_m = 0.01;
+  double psi_tolerance_rad = 0.01;
+  std::optional<Eigen::Vector4d> q;
+  bool satisfied_by(const Backhoe& robot, const Eigen::Vector4d& q_end) const;
+};
+
+struct Termination {
+  double time_limit_s = 10.0;  ///< wall-clock planning budget
+};
+
+/// One phase of a task, ready to plan.
+struct PlanningProblem {
+  PlanningProblem(const Backhoe& robot_in, const CollisionWorld& world_in, JointState start_in,
+                  Goal goal_in)
+      : robot(robot_in), world(world_in), start(start_in), goal(std::move(goal_in)) {}
+
+  const Backhoe& robot;
+  const CollisionWorld& world;
+  JointState start;
+  Goal goal;
+  /// Operator via points (base frame) before the goal, for planners that use them.
+  std::vector<TaskPose> via;
+  ConstraintSet constraints;
+  ContactAllowance allow;
+  Termination limits;
+  uint64_t seed = 0;
+  std::string phase;  ///< phase name, for messages
+  PhaseKind kind = PhaseKind::kCarry;
+  bool loaded = false;
+};
+
+struct PlannerStats {
+  double planning_time_s = 0.0;
+  uint64_t collision_checks = 0;
+  uint64_t graph_states = 0;
+  uint64_t iterations = 0;
+};
+
+struct PlanResult {
+  PlannerStatus status = PlannerStatus::kUnknown;
+  /// Time-parameterised joint-space path (swing, boom, stick, bucket [rad]) from the start;
+  /// empty unless solved, except that a kNoSolution result may keep the rejected candidate
+  /// (for example the colliding interpolated path) so the failure can be inspected.
+  Trajectory path;
+  PlannerStats stats;
+  std::string message;  ///< why, when not solved
+};
+
+/// Typed, string-keyed planner parameters bound to fields of the planner's settings struct,
+/// with ranges, as OMPL's ParamSet (`declareParam<double>("range", ..., "0.:1.:10000.")`).
+class ParamSet {
+ public:
+  struct Info {
+    std::string name;
+    std::string type;   ///< "double", "int", "bool" or "enum"
+    std::string value;  ///< current value, as text
+    std::string range;  ///< "lo:hi" for numbers, "a|b|c" for enums, "0|1" for bool
+    std::string description;
+  };
+
+  void declare_double(const std::string& name, double* field, double lo, double hi,
+                      const std::string& description);
+  void declare_int(const std::string& name, int* field, int lo, int hi,
+                   const std::string& description);
+  void declare_bool(const std::string& name, bool* field, const std::string& description);
+  void declare_enum(const std::string& name, std::string* field, std::vector<std::string> choices,
+                    const std::string& description);
+
+  bool has(const std::string& name) const { return params_.count(name) > 0; }
+  /// Sets from text; throws std::invalid_argument naming the parameter, the value and the range.
+  void set(const std::string& name, const std::string& value);
+  std::string get(const std::string& name) const;
+  /// All parameters, sorted by name.
+  std::vector<Info> list() const;
+
+ private:
+  struct Param {
+    Info info;
+    std::function<void(const std::string&)> setter;
+    std::function<std::string()> getter;
+  };
+  std::map<std::string, Param> params_;
+};
+
+class Planner {
+ public:
+  virtual ~Planner() = default;
+  virtual std::string name() const = 0;
+  /// Plans one phase. Expected failures (bad start, unreachable goal, timeout) are statuses;
+  /// only broken internal invariants throw.
+  virtual PlanResult solve(const PlanningProblem& problem) = 0;
+  /// Forgets what earlier solves built (roadmaps, caches); solve after clear behaves as new.
+  virtual void clear() {}
+  ParamSet& params() { return params_; }
+  const ParamSet& params() const { return params_; }
+
+ protected:
+  ParamSet params_;
+};
+
+/// Checks shared by every planner: a finite, valid start and a reachable, valid goal. Returns a
+/// failed PlanResult (kInvalidStart / kInvalidGoal with the reason) or nullopt when fine; on
+/// success fills `goal_q` with the goal's IK solution nearest the start.
+std::optional<PlanResult> check_start_and_goal(const PlanningProblem& problem,
+                                               Eigen::Vector4d* goal_q);
+
+}  // namespace backhoe

@@ -1,0 +1,52 @@
+#include "planners/task_sequencer.h"
+
+#include "core/scene/seed.h"
+
+namespace backhoe {
+namespace {
+
+TaskPose to_base(const Scene& scene, const Eigen::Isometry3d& X_BW, const AnchoredPose& pose) {
+  TaskPose out;
+  out.p = X_BW * (scene.anchor_point(pose.anchor) + pose.offset_W);
+  out.psi = pose.psi_rad;
+  return out;
+}
+
+}  // namespace
+
+TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name)
+    : robot_(robot) {
+  if (scene.tasks.empty()) throw SceneError(scene.source_path + ": the scene has no tasks");
+  const TaskSpec& task = task_name.empty() ? scene.tasks.front() : scene.task(task_name);
+  task_name_ = task.name;
+  const Eigen::Isometry3d X_BW = scene.robot.X_WB.inverse();
+  for (const PhaseSpec& spec : task.phases) {
+    PhasePlan phase;
+    phase.spec = spec;
+    phase.goal_B = to_base(scene, X_BW, spec.goal);
+    for (const AnchoredPose& via : spec.via) phase.via_B.push_back(to_base(scene, X_BW, via));
+    phase.constraints = ConstraintSet::from_scene(scene, spec.constraints);
+    phase.allow.bucket_terrain = spec.kind == PhaseKind::kDig;
+    phases_.push_back(std::move(phase));
+  }
+}
+
+PlanningProblem TaskSequencer::make_problem(size_t index, const CollisionWorld& world,
+                                            const Eigen::Vector4d& start, const Termination& limits,
+                                            uint64_t trial_seed) const {
+  const PhasePlan& phase = phases_.at(index);
+  Goal goal;
+  goal.pose = phase.goal_B;
+  PlanningProblem problem(robot_, world, JointState{start}, goal);
+  problem.via = phase.via_B;
+  problem.constraints = phase.constraints;
+  problem.allow = phase.allow;
+  problem.limits = limits;
+  problem.seed = derive_seed(trial_seed, "phase/" + std::to_string(index));
+  problem.phase = phase.spec.name;
+  problem.kind = phase.spec.kind;
+  problem.loaded = phase.spec.loaded;
+  return problem;
+}
+
+}  // namespace backhoe

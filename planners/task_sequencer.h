@@ -1,0 +1,41 @@
+#pragma once
+/// @file
+/// Turns a scene task (dig -> carry -> dump -> return) into one PlanningProblem per phase:
+/// goals and via points resolved from scene anchors into the robot base frame, the phase's named
+/// constraints, and the contacts the phase allows (the bucket may touch soil while digging).
+#include <string>
+#include <vector>
+
+#include "planners/planner.h"
+
+namespace backhoe {
+
+struct PhasePlan {
+  PhaseSpec spec;
+  TaskPose goal_B;              ///< goal in the base frame
+  std::vector<TaskPose> via_B;  ///< via points in the base frame
+  ConstraintSet constraints;
+  ContactAllowance allow;
+};
+
+class TaskSequencer {
+ public:
+  /// Resolves every phase of `task_name` (the scene's first task when empty). Throws SceneError
+  /// for an unknown task.
+  TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name = "");
+
+  const std::string& task_name() const { return task_name_; }
+  const std::vector<PhasePlan>& phases() const { return phases_; }
+  /// The problem of phase `index` starting at `start` (the end of the previous phase's path).
+  /// Its seed is derived from the trial seed and the phase index.
+  PlanningProblem make_problem(size_t index, const CollisionWorld& world,
+                               const Eigen::Vector4d& start, const Termination& limits,
+                               uint64_t trial_seed) const;
+
+ private:
+  const Backhoe& robot_;
+  std::string task_name_;
+  std::vector<PhasePlan> phases_;
+};
+
+}  // namespace backhoe

@@ -1,0 +1,210 @@
+// The conformance suite every registered planner must pass (OMPL's 2denvs.cpp, Drake's
+// abstract checker suite): solve a reference problem, clear and solve again identically, and
+// fail cleanly, within the time limit, on impossible or bad problems.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/collision/fcl_scene_world.h"
+#include "core/scene/scene_mesh.h"
+#include "planners/registry.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kDeg = M_PI / 180.0;
+
+class PlannerConformance : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    Terrain terrain;
+    terrain.origin_xy = Eigen::Vector2d(-15, -15);
+    terrain.size_xy = Eigen::Vector2d(30, 30);
+    terrain.resolution_m = 0.5;
+    TriangleMesh ground = terrain_mesh(terrain);
+    ground.name = "terrain";
+    ground.category = "terrain";
+    Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+    X_WO.translation() = Eigen::Vector3d(-6.0, 6.0, 1.5);
+    TriangleMesh box = box_mesh(Eigen::Vector3d(1, 1, 3), X_WO);
+    box.name = "box";
+    box.category = "box";
+    meshes_ = {ground, box};
+    world_ = std::make_unique<FclSceneWorld>(robot_, Eigen::Isometry3d::Identity(), meshes_);
+  }
+
+  PlanningProblem problem(const Eigen::Vector4d& start, const TaskPose& goal_pose,
+                          double time_limit_s = 5.0) const {
+    Goal goal;
+    goal.pose = goal_pose;
+    PlanningProblem p(robot_, *world_, JointState{start}, goal);
+    p.limits.time_limit_s = time_limit_s;
+    p.seed = 42;
+    p.phase = "test";
+    return p;
+  }
+
+  const Backhoe robot_ =
+      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  std::vector<TriangleMesh> meshes_;
+  std::unique_ptr<FclSceneWorld> world_;
+  const Eigen::Vector4d start_{0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};
+  const Eigen::Vector4d goal_q_{1.2, 35 * kDeg, 80 * kDeg, 25 * kDeg};
+};
+
+TEST_P(PlannerConformance, SolvesAnEasyProblemWithAValidPath) {
+  auto planner = make_planner(GetParam());
+  const PlanningProblem p = problem(start_, robot_.task_pose(goal_q_));
+  const PlanResult r = planner->solve(p);
+  ASSERT_EQ(r.status, PlannerStatus::kExactSolution) << r.message;
+  ASSERT_GE(r.path.size(), 2);
+  EXPECT_EQ(r.path.space(), Trajectory::Space::kJoint);
+  EXPECT_LT((r.path.ys().row(0).transpose() - start_).norm(), 1e-9) << "path must start at start";
+  const Eigen::Vector4d end = r.path.ys().row(r.path.size() - 1).transpose();
+  EXPECT_TRUE(p.goal.satisfied_by(robot_, end));
+  EXPECT_GT(r.stats.collision_checks, 0u);
+  // Independent dense check: valid everywhere and joint rates within limits.
+  const Trajectory dense = r.path.resample(0.005);
+  for (int i = 0; i < dense.size(); ++i) {
+    const Eigen::Vector4d q = dense.ys().row(i).transpose();
+    ASSERT_TRUE(world_->is_valid(q)) << "t=" << dense.ts()(i) << ": " << world_->check(q).reason;
+    for (int j = 0; j < kNumJoints; ++j) {
+      EXPECT_LE(std::abs(dense.yds()(i, j)), 1.05 * robot_.limits()[j].velocity_rad_s)
+          << "joint " << j << " at t=" << dense.ts()(i);
+    }
+  }
+}
+
+TEST_P(PlannerConformance, ClearThenSolveAgainGivesTheSamePath) {
+  auto planner = make_planner(GetParam());
+  const PlanningProblem p = problem(start_, robot_.task_pose(goal_q_));
+  const PlanResult first = planner->solve(p);
+  planner->clear();
+  const PlanResult second = planner->solve(p);
+  ASSERT_EQ(first.status, second.status);
+  EXPECT_EQ(first.path.ts(), second.path.ts());
+  EXPECT_EQ(first.path.ys(), second.path.ys());
+}
+
+TEST_P(PlannerConformance, UnreachableGoalFailsWithinTheTimeLimit) {
+  auto planner = make_planner(GetParam());
+  TaskPose far;
+  far.p = Eigen::Vector3d(25.0, 0.0, 1.0);
+  const double limit = 1.0;
+  const PlanResult r = planner->solve(problem(start_, far, limit));
+  EXPECT_FALSE(solved(r.status));
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidGoal);
+  EXPECT_THAT(r.message, HasSubstr("goal"));
+  // Termination, not speed: a generous bound on the planner's own clock.
+  EXPECT_LE(r.stats.planning_time_s, limit + 1.0);
+}
+
+TEST_P(PlannerConformance, GoalInsideAnObstacleIsAnInvalidGoal) {
+  auto planner = make_planner(GetParam());
+  TaskPose in_box;
+  in_box.p = Eigen::Vector3d(-6.0, 6.0, 1.5);
+  in_box.psi = 0.0;
+  const PlanResult r = planner->solve(problem(start_, in_box));
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidGoal) << r.message;
+}
+
+TEST_P(PlannerConformance, BadStartsAreInvalidStarts) {
+  auto planner = make_planner(GetParam());
+  const TaskPose goal = robot_.task_pose(goal_q_);
+  TaskPose buried_pose;
+  buried_pose.p = Eigen::Vector3d(7.0, 0.0, -0.4);
+  buried_pose.psi = 95 * kDeg;
+  const IkResult buried = robot_.inverse_kinematics(buried_pose);
+  ASSERT_TRUE(buried.ok());
+  EXPECT_EQ(planner->solve(problem(buried.q, goal)).status, PlannerStatus::kInvalidStart);
+  Eigen::Vector4d nan_start = start_;
+  nan_start(1) = std::nan("");
+  const PlanResult r = planner->solve(problem(nan_start, goal));
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidStart);
+  EXPECT_THAT(r.message, HasSubstr("not finite"));
+}
+
+TEST_P(PlannerConformance, ZeroTimeLimitIsATimeout) {
+  auto planner = make_planner(GetParam());
+  const PlanResult r = planner->solve(problem(start_, robot_.task_pose(goal_q_), 0.0));
+  EXPECT_EQ(r.status, PlannerStatus::kTimeout);
+}
+
+TEST_P(PlannerConformance, ParametersAreListedAndChecked) {
+  auto planner = make_planner(GetParam());
+  EXPECT_EQ(planner->name(), GetParam());
+  for (const ParamSet::Info& info : planner->params().list()) {
+    EXPECT_FALSE(info.description.empty()) << info.name;
+    planner->params().set(info.name, info.value);  // every current value is accepted back
+    EXPECT_EQ(planner->params().get(info.name), info.value);
+  }
+  try {
+    planner->params().set("no_such_parameter", "1");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("unknown parameter 'no_such_parameter'"));
+  }
+}
+
+std::vector<std::string> registered_names() {
+  std::vector<std::string> names;
+  for (const PlannerEntry& entry : planner_registry()) names.push_back(entry.name);
+  return names;
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryRegisteredPlanner, PlannerConformance,
+                         ::testing::ValuesIn(registered_names()), [](const auto& param_info) {
+                           std::string name = param_info.param;
+                           for (char& c : name) {
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           }
+                           return name;
+                         });
+
+TEST(PlannerRegistry, UnknownNameListsTheRegisteredOnes) {
+  try {
+    make_planner("rrt-magic");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("unknown planner 'rrt-magic'"));
+    EXPECT_THAT(e.what(), HasSubstr("interpolation"));
+  }
+}
+
+TEST(ParamSet, RejectsOutOfRangeAndMalformedValues) {
+  ParamSet params;
+  double range = 1.0;
+  int count = 3;
+  bool flag = false;
+  std::string mode = "a";
+  params.declare_double("range", &range, 0.0, 10.0, "step");
+  params.declare_int("count", &count, 1, 5, "how many");
+  params.declare_bool("flag", &flag, "switch");
+  params.declare_enum("mode", &mode, {"a", "b"}, "mode");
+  params.set("range", "2.5");
+  EXPECT_EQ(range, 2.5);
+  params.set("flag", "true");
+  EXPECT_TRUE(flag);
+  const auto expect_error = [&](const char* name, const char* value, const char* detail) {
+    try {
+      params.set(name, value);
+      ADD_FAILURE() << name << "=" << value << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_THAT(e.what(), HasSubstr(std::string("parameter '") + name + "'"));
+      EXPECT_THAT(e.what(), HasSubstr(detail));
+    }
+  };
+  expect_error("range", "11", "0:10");
+  expect_error("range", "nan", "a number");
+  expect_error("range", "2x", "a number");
+  expect_error("count", "2.5", "an integer in 1:5");
+  expect_error("flag", "yes", "0, 1, true or false");
+  expect_error("mode", "c", "one of a|b");
+  EXPECT_EQ(range, 2.5) << "a rejected value leaves the old one";
+}
+
+}  // namespace
+}  // namespace backhoe
