@@ -44,6 +44,7 @@ add_subdirectory(core/collision)
 add_subdirectory(core/constraints)
 add_subdirectory(core/control)
 add_subdirectory(planners)
+add_subdirectory(bench)
 
 if(BACKHOE_BUILD_TESTS)
   enable_testing()

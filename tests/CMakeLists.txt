@@ -21,6 +21,10 @@ backhoe_add_test(control_test SOURCES control/trajectory_test.cpp DEPS backhoe::
 backhoe_add_test(collision_test SOURCES collision/fcl_scene_world_test.cpp
   DEPS backhoe::collision)
 backhoe_add_test(planners_test SOURCES planners/conformance_test.cpp DEPS backhoe::planners)
+backhoe_add_test(bench_test SOURCES bench/cli_test.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_test PRIVATE BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_test backhoe-bench)
+
 # The shipped robots are valid URDF for the reference parser's own tool too.
 find_program(CHECK_URDF check_urdf)
 if(CHECK_URDF)
@@ -29,4 +33,3 @@ if(CHECK_URDF)
              COMMAND ${CHECK_URDF} ${BACKHOE_SCENES_DIR}/robots/${robot}.urdf)
   endforeach()
 endif()
-

@@ -1,0 +1,184 @@
+// backhoe-bench: the command line of the benchmark suite.
+//   backhoe-bench scenes                  list the shipped scenes
+//   backhoe-bench scene check FILE        validate a scene (and its robot, goals and start)
+//   backhoe-bench planners                list planners and their parameters
+//   backhoe-bench run --scene F --planner P --seed N --out DIR   plan every phase, write results
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "bench/run_trial.h"
+#include "core/collision/fcl_scene_world.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+#include "planners/registry.h"
+#include "planners/task_sequencer.h"
+
+namespace fs = std::filesystem;
+using namespace backhoe;
+
+namespace {
+
+std::string default_scenes_dir() {
+  if (const char* env = std::getenv("BACKHOE_SCENES_DIR")) return env;
+  return BACKHOE_DEFAULT_SCENES_DIR;
+}
+
+int cmd_scenes(const std::string& dir) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
+  }
+  if (ec) {
+    std::cerr << "error: cannot list scenes in " << dir << ": " << ec.message() << "\n";
+    return 2;
+  }
+  std::sort(files.begin(), files.end());
+  int bad = 0;
+  for (const fs::path& file : files) {
+    try {
+      const Scene scene = load_scene(file.string());
+      std::string tasks;
+      for (const TaskSpec& task : scene.tasks) {
+        tasks += (tasks.empty() ? "" : ", ") + task.name + " (" +
+                 std::to_string(task.phases.size()) + " phases)";
+      }
+      std::cout << scene.name << "\n  file: " << file.string() << "\n  tasks: " << tasks << "\n  "
+                << scene.description << "\n";
+    } catch (const std::exception& e) {
+      std::cout << file.filename().string() << ": INVALID: " << e.what() << "\n";
+      ++bad;
+    }
+  }
+  return bad ? 1 : 0;
+}
+
+int cmd_scene_check(const std::string& file) {
+  const Scene scene = load_scene(file);
+  const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  const FclSceneWorld world(robot, scene);
+  std::vector<std::string> problems;
+  const CollisionResult start = world.check(scene.robot.initial_q);
+  if (!start.valid) problems.push_back("initial joints: " + start.reason);
+  for (const TaskSpec& task : scene.tasks) {
+    const TaskSequencer sequencer(scene, robot, task.name);
+    Eigen::Vector4d q = scene.robot.initial_q;
+    for (const PhasePlan& phase : sequencer.phases()) {
+      for (size_t i = 0; i < phase.via_B.size(); ++i) {
+        const IkResult ik = robot.inverse_kinematics(phase.via_B[i], q);
+        if (!ik.ok()) {
+          problems.push_back(task.name + "/" + phase.spec.name + " via " + std::to_string(i) +
+                             ": " + ik.message);
+        } else {
+          q = ik.q;
+        }
+      }
+      const IkResult ik = robot.inverse_kinematics(phase.goal_B, q);
+      if (!ik.ok()) {
+        problems.push_back(task.name + "/" + phase.spec.name + " goal: " + ik.message);
+        continue;
+      }
+      const CollisionResult goal = world.check(ik.q, phase.allow);
+      if (!goal.valid) {
+        problems.push_back(task.name + "/" + phase.spec.name + " goal collides: " + goal.reason);
+      }
+      q = ik.q;
+    }
+  }
+  std::cout << scene.source_path << ": scene '" << scene.name << "', robot '" << robot.name()
+            << "', " << scene.obstacles.size() << " obstacles, " << scene.tasks.size()
+            << " tasks\n";
+  for (const auto& p : problems) std::cout << "  problem: " << p << "\n";
+  std::cout << (problems.empty() ? "OK" : "INVALID") << "\n";
+  return problems.empty() ? 0 : 1;
+}
+
+int cmd_planners() {
+  for (const PlannerEntry& entry : planner_registry()) {
+    std::cout << entry.name << "\n  " << entry.description << "\n";
+    const auto planner = entry.make();
+    for (const ParamSet::Info& p : planner->params().list()) {
+      std::cout << "  " << p.name << " (" << p.type << ", " << p.range << ") = " << p.value
+                << "\n      " << p.description << "\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto logger = spdlog::stderr_color_mt("backhoe");
+  spdlog::set_default_logger(logger);
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  CLI::App app{"backhoe-bench: motion-planning benchmarks for autonomous backhoe arms"};
+  // At most one subcommand; none prints help. (With a required subcommand CLI11 would answer
+  // a misspelt command with "A subcommand is required" instead of naming it.)
+  app.require_subcommand(0, 1);
+
+  std::string scenes_dir = default_scenes_dir();
+  auto* scenes = app.add_subcommand("scenes", "List the shipped scenes");
+  scenes->add_option("--dir", scenes_dir, "Folder of scene files")->check(CLI::ExistingDirectory);
+
+  auto* scene = app.add_subcommand("scene", "Scene tools");
+  scene->require_subcommand(1);
+  std::string check_file;
+  auto* check = scene->add_subcommand("check", "Validate a scene file, its robot and its goals");
+  check->add_option("FILE", check_file, "Scene YAML file")->required();
+
+  auto* planners = app.add_subcommand("planners", "List planners and their parameters");
+
+  RunOptions run_options;
+  std::vector<std::string> params;
+  auto* run = app.add_subcommand("run", "Plan every phase of a scene task and write the result");
+  run->add_option("--scene", run_options.scene_file, "Scene YAML file")->required();
+  run->add_option("--planner", run_options.planner, "Planner name (see `planners`)")->required();
+  run->add_option("--seed", run_options.seed, "Trial seed (every random source derives from it)")
+      ->required();
+  run->add_option("--out", run_options.out_dir, "Output folder (created if missing)")->required();
+  run->add_option("--task", run_options.task, "Task name (default: the scene's first task)");
+  run->add_option("--time-limit", run_options.time_limit_s, "Planning time limit per phase [s]")
+      ->check(CLI::NonNegativeNumber);
+  run->add_option("--param", params, "Planner parameter NAME=VALUE (repeatable)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+
+  if (app.get_subcommands().empty()) {
+    std::cerr << app.help() << "\nerror: a command is required\n";
+    return 2;
+  }
+  try {
+    if (scenes->parsed()) return cmd_scenes(scenes_dir);
+    if (check->parsed()) return cmd_scene_check(check_file);
+    if (planners->parsed()) return cmd_planners();
+    if (run->parsed()) {
+      for (const std::string& p : params) {
+        const auto eq = p.find('=');
+        if (eq == std::string::npos || eq == 0) {
+          std::cerr << "error: --param '" << p << "': expected NAME=VALUE\n";
+          return 2;
+        }
+        run_options.params.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+      }
+      const TrialSummary summary = run_trial(run_options);
+      std::cout << summary.text;
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,262 @@
+#include "bench/run_trial.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/collision/fcl_scene_world.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+#include "planners/registry.h"
+#include "planners/task_sequencer.h"
+
+namespace fs = std::filesystem;
+
+namespace backhoe {
+namespace {
+
+using json = nlohmann::json;
+
+json to_json(const Eigen::Vector4d& q) { return json::array({q(0), q(1), q(2), q(3)}); }
+json to_json(const TaskPose& pose) {
+  return {{"p", json::array({pose.p.x(), pose.p.y(), pose.p.z()})}, {"psi", pose.psi}};
+}
+
+// Writes `text` to `path` through a temporary file in the same folder and a rename, so a
+// reader never sees half a file.
+void write_atomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("failed writing " + tmp.string());
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string());
+  }
+}
+
+// The independent check of one phase's path: every sample at check_dt against the exact
+// scene with the phase's allowances, the bucket-angle band, and the clearance.
+struct PathCheck {
+  bool valid = true;
+  double first_invalid_t = std::numeric_limits<double>::quiet_NaN();
+  std::string first_invalid_reason;
+  double max_band_violation_rad = 0.0;
+  double min_clearance_m = std::numeric_limits<double>::infinity();
+  double max_joint_rate_ratio = 0.0;  // max |qd_j| / velocity limit_j
+};
+
+PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const PhasePlan& phase,
+                     const Trajectory& path, double dt) {
+  PathCheck out;
+  if (path.empty()) return out;
+  const Trajectory dense = path.resample(dt);
+  // Clearance is a distance query per shape: sample it ten times more coarsely.
+  const int clearance_every = 10;
+  for (int i = 0; i < dense.size(); ++i) {
+    const Eigen::Vector4d q = dense.ys().row(i).transpose();
+    const Eigen::Vector4d qd = dense.yds().row(i).transpose();
+    const double t = dense.ts()(i);
+    for (int j = 0; j < kNumJoints; ++j) {
+      out.max_joint_rate_ratio =
+          std::max(out.max_joint_rate_ratio, std::abs(qd(j)) / robot.limits()[j].velocity_rad_s);
+    }
+    if (phase.constraints.bucket_angle && phase.spec.loaded) {
+      out.max_band_violation_rad =
+          std::max(out.max_band_violation_rad,
+                   phase.constraints.bucket_angle->violation(robot.task_pose(q).psi));
+    }
+    if (out.valid) {
+      const CollisionResult r = world.check(q, phase.allow);
+      if (!r.valid) {
+        out.valid = false;
+        out.first_invalid_t = t;
+        out.first_invalid_reason = r.reason;
+      }
+    }
+    if (i % clearance_every == 0 || i + 1 == dense.size()) {
+      out.min_clearance_m = std::min(out.min_clearance_m, world.clearance(q, phase.allow));
+    }
+  }
+  return out;
+}
+
+std::string fixed(double v, int digits) {
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << v;
+  return os.str();
+}
+
+}  // namespace
+
+TrialSummary run_trial(const RunOptions& options) {
+  // Everything that can be wrong with the input is found before anything is written.
+  const Scene scene = load_scene(options.scene_file);
+  const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  std::unique_ptr<Planner> planner = make_planner(options.planner);
+  for (const auto& [name, value] : options.params) planner->params().set(name, value);
+  const TaskSequencer sequencer(scene, robot, options.task);
+  if (!(options.time_limit_s >= 0.0) || !std::isfinite(options.time_limit_s)) {
+    throw std::invalid_argument("--time-limit " + std::to_string(options.time_limit_s) +
+                                ": expected a finite number of seconds >= 0");
+  }
+  const fs::path out_dir(options.out_dir);
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir)) {
+    throw std::runtime_error("output folder " + out_dir.string() +
+                             " cannot be created: " + (ec ? ec.message() : "not a directory"));
+  }
+
+  spdlog::info("trial: scene {} ({}), planner {}, seed {}", scene.name, scene.source_path,
+               planner->name(), options.seed);
+  const auto t_world = std::chrono::steady_clock::now();
+  const FclSceneWorld world(robot, scene);
+  spdlog::info("exact collision world built in {:.3f} s",
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_world).count());
+
+  json phases = json::array();
+  Trajectory joined;
+  Eigen::Vector4d q = scene.robot.initial_q;
+  bool all_solved = true, all_valid = true;
+  double total_planning_s = 0.0;
+  std::string first_failure;
+  std::ostringstream table;
+  table << "| phase | status | plan time [s] | checks | duration [s] | collision free | "
+           "min clearance [m] | band violation [deg] | constraints violated |\n"
+           "|---|---|---|---|---|---|---|---|---|\n";
+  Termination limits;
+  limits.time_limit_s = options.time_limit_s;
+  for (size_t i = 0; i < sequencer.phases().size(); ++i) {
+    const PhasePlan& phase = sequencer.phases()[i];
+    json record = {{"name", phase.spec.name},     {"kind", to_string(phase.spec.kind)},
+                   {"loaded", phase.spec.loaded}, {"constraints", phase.constraints.names},
+                   {"start_q", to_json(q)},       {"goal", to_json(phase.goal_B)}};
+    if (!all_solved) {
+      record["status"] = "Not attempted";
+      record["message"] = "an earlier phase failed: " + first_failure;
+      phases.push_back(record);
+      table << "| " << phase.spec.name << " | not attempted | | | | | | | |\n";
+      continue;
+    }
+    const PlanningProblem problem = sequencer.make_problem(i, world, q, limits, options.seed);
+    planner->clear();
+    PlanResult result = planner->solve(problem);
+    total_planning_s += result.stats.planning_time_s;
+    record["status"] = to_string(result.status);
+    record["message"] = result.message;
+    record["seed"] = problem.seed;
+    record["planning_time_s"] = result.stats.planning_time_s;
+    record["collision_checks"] = result.stats.collision_checks;
+    record["graph_states"] = result.stats.graph_states;
+    spdlog::info("phase {} ({}): {} in {:.4f} s{}{}", phase.spec.name, to_string(phase.spec.kind),
+                 to_string(result.status), result.stats.planning_time_s,
+                 result.message.empty() ? "" : ": ", result.message);
+    if (!solved(result.status)) {
+      all_solved = false;
+      first_failure = phase.spec.name + ": " + result.message;
+      phases.push_back(record);
+      table << "| " << phase.spec.name << " | " << to_string(result.status) << " | "
+            << fixed(result.stats.planning_time_s, 4) << " | " << result.stats.collision_checks
+            << " | | | | | |\n";
+      continue;
+    }
+    const PathCheck check = check_path(robot, world, phase, result.path, options.check_dt_s);
+    const Eigen::Vector4d q_end = result.path.ys().row(result.path.size() - 1).transpose();
+    const TaskPose reached = robot.task_pose(q_end);
+    record["duration_s"] = result.path.duration();
+    record["path_length_rad"] = result.path.path_length();
+    record["end_q"] = to_json(q_end);
+    record["reached"] = to_json(reached);
+    record["goal_error_m"] = (reached.p - phase.goal_B.p).norm();
+    record["goal_psi_error_rad"] = std::abs(wrap_angle(reached.psi - phase.goal_B.psi));
+    record["collision_free"] = check.valid;
+    if (!check.valid) {
+      record["first_collision"] = {{"t", check.first_invalid_t},
+                                   {"reason", check.first_invalid_reason}};
+    }
+    record["min_clearance_m"] = check.min_clearance_m;
+    record["max_band_violation_rad"] = check.max_band_violation_rad;
+    record["max_joint_rate_ratio"] = check.max_joint_rate_ratio;
+    // Constraint scoring proper (per-constraint maxima, integrals, first times) comes with the
+    // constraint model; until then the two constraints the checks above measure are reported.
+    json violated = json::array();
+    std::string violated_text;
+    if (check.max_band_violation_rad > 0.0) {
+      violated.push_back(
+          {{"constraint", "bucket_angle_band"}, {"max_violation", check.max_band_violation_rad}});
+      violated_text += "bucket angle";
+    }
+    const double clearance_short = phase.constraints.min_clearance_m - check.min_clearance_m;
+    if (phase.spec.kind != PhaseKind::kDig && clearance_short > 0.0) {
+      violated.push_back({{"constraint", "min_clearance"}, {"max_violation", clearance_short}});
+      violated_text += std::string(violated_text.empty() ? "" : ", ") + "clearance";
+    }
+    record["constraint_violations"] = violated;
+    all_valid = all_valid && check.valid;
+    phases.push_back(record);
+    table << "| " << phase.spec.name << " | " << to_string(result.status) << " | "
+          << fixed(result.stats.planning_time_s, 4) << " | " << result.stats.collision_checks
+          << " | " << fixed(result.path.duration(), 2) << " | " << (check.valid ? "yes" : "NO")
+          << " | " << fixed(check.min_clearance_m, 3) << " | "
+          << fixed(check.max_band_violation_rad * 180.0 / M_PI, 2) << " | "
+          << (violated_text.empty() ? "none" : violated_text) << " |\n";
+    joined.append(result.path);
+    q = q_end;
+  }
+
+  TrialSummary summary;
+  summary.solved = all_solved;
+  summary.path_valid = all_solved && all_valid;
+  json params = json::object();
+  for (const ParamSet::Info& p : planner->params().list()) params[p.name] = p.value;
+  json result = {
+      {"backhoe_bench_version", BACKHOE_VERSION},
+      {"scene", {{"name", scene.name}, {"file", scene.source_path}}},
+      {"robot", {{"name", robot.name()}, {"file", robot.source()}}},
+      {"task", sequencer.task_name()},
+      {"planner", {{"name", planner->name()}, {"params", params}}},
+      {"collision_backend", world.name()},
+      {"seed", options.seed},
+      {"time_limit_s", options.time_limit_s},
+      {"solved", summary.solved},
+      {"path_valid", summary.path_valid},
+      {"planning_time_s", total_planning_s},
+      {"cycle_time_s", joined.duration()},
+      {"phases", phases},
+  };
+  if (!joined.empty()) {
+    joined.write_csv((out_dir / ".trajectory.csv.tmp").string(), joint_column_names());
+    fs::rename(out_dir / ".trajectory.csv.tmp", out_dir / "trajectory.csv");
+    result["trajectory_file"] = "trajectory.csv";
+  }
+  std::ostringstream report;
+  report << "# " << scene.name << " / " << sequencer.task_name() << " with " << planner->name()
+         << "\n\nseed " << options.seed << ", collision backend " << world.name() << ", time limit "
+         << options.time_limit_s << " s per phase\n\n"
+         << table.str() << "\nsolved: " << (summary.solved ? "yes" : "no")
+         << ", path collision free: " << (summary.path_valid ? "yes" : "no")
+         << ", cycle time: " << fixed(joined.duration(), 2)
+         << " s, total planning time: " << fixed(total_planning_s, 4) << " s\n";
+  write_atomically(out_dir / "report.md", report.str());
+  summary.result_file = (out_dir / "result.json").string();
+  write_atomically(out_dir / "result.json", result.dump(2) + "\n");
+  summary.text = report.str() + "\nresult: " + summary.result_file + "\n";
+  return summary;
+}
+
+}  // namespace backhoe

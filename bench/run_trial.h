@@ -1,0 +1,36 @@
+#pragma once
+/// @file
+/// One benchmark trial: load the scene and robot, sequence the task, plan every phase with one
+/// planner, check the joined path densely against the exact scene, and write the results
+/// (result.json, trajectory.csv, report.md) into the output folder, atomically.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace backhoe {
+
+struct RunOptions {
+  std::string scene_file;
+  std::string planner;
+  uint64_t seed = 0;
+  std::string out_dir;
+  std::string task;  ///< empty: the scene's first task
+  double time_limit_s = 10.0;
+  std::vector<std::pair<std::string, std::string>> params;
+  double check_dt_s = 0.01;  ///< sample period of the independent path check
+};
+
+struct TrialSummary {
+  bool solved = false;      ///< every phase planned (exact solution)
+  bool path_valid = false;  ///< and the joined path passed the dense check
+  std::string result_file;
+  std::string text;  ///< human-readable table printed by the CLI
+};
+
+/// Runs the trial. Bad input (missing files, invalid scene, unknown planner or parameter, an
+/// unwritable output folder) throws with a message naming the file or value; in that case no
+/// result file is written. Planner failures are results, not exceptions.
+TrialSummary run_trial(const RunOptions& options);
+
+}  // namespace backhoe

@@ -1,0 +1,148 @@
+// The command line as a user runs it: a table of wrong flags, values and files, each with its
+// message and a non-zero exit and no result file; then one real run on the default scene.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using ::testing::HasSubstr;
+
+struct Output {
+  int exit_code = -1;
+  std::string text;  // stdout and stderr together
+};
+
+Output run_cli(const std::string& args) {
+  const std::string command = std::string(BACKHOE_BENCH_EXE) + " " + args + " 2>&1";
+  Output out;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return out;
+  std::array<char, 4096> buffer{};
+  size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.text.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  out.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+const std::string kScenes = BACKHOE_SCENES_DIR;
+const std::string kData = BACKHOE_TEST_DATA_DIR;
+
+class Cli : public ::testing::Test {
+ protected:
+  fs::path out_ = fs::temp_directory_path() / ("backhoe_cli_test_" + std::to_string(::getpid()));
+  void TearDown() override { fs::remove_all(out_); }
+};
+
+TEST_F(Cli, BadInputGivesAMessageANonZeroExitAndNoResult) {
+  const std::string scene = kScenes + "/truck_loading.yaml";
+  const std::string out = out_.string();
+  struct Case {
+    std::string args;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {"", "a command is required"},
+      {"frobnicate", "frobnicate"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out + " --bogus",
+       "--bogus"},
+      {"run --scene " + scene + " --planner interpolation --out " + out, "--seed is required"},
+      {"run --scene " + scene + " --planner interpolation --seed abc --out " + out, "abc"},
+      {"run --scene /no/such/scene.yaml --planner interpolation --seed 1 --out " + out,
+       "/no/such/scene.yaml"},
+      {"run --scene " + scene + " --planner rrt-magic --seed 1 --out " + out,
+       "unknown planner 'rrt-magic'"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --param sample_dt=-1",
+       "parameter 'sample_dt': got '-1'"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --param nonsense",
+       "expected NAME=VALUE"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --time-limit -3",
+       "-3"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --task no_such_task",
+       "no_such_task"},
+      {"scene check /no/such/file.yaml", "/no/such/file.yaml"},
+  };
+  for (const Case& c : cases) {
+    const Output o = run_cli(c.args);
+    EXPECT_NE(o.exit_code, 0) << c.args << "\n" << o.text;
+    EXPECT_THAT(o.text, HasSubstr(c.expected)) << c.args;
+    EXPECT_FALSE(fs::exists(out_ / "result.json")) << c.args;
+  }
+}
+
+TEST_F(Cli, MalformedSceneFixturesNameTheFileAndLine) {
+  int checked = 0;
+  for (const auto& entry : fs::directory_iterator(kData + "/scenes")) {
+    const std::string file = entry.path().filename().string();
+    if (entry.path().extension() != ".yaml" || file.rfind("bad_", 0) != 0) continue;
+    const Output o = run_cli("scene check " + entry.path().string());
+    EXPECT_NE(o.exit_code, 0) << entry.path();
+    EXPECT_THAT(o.text, HasSubstr(entry.path().filename().string() + ":")) << o.text;
+    ++checked;
+  }
+  EXPECT_GT(checked, 5);
+}
+
+TEST_F(Cli, ListsScenesAndPlanners) {
+  const Output scenes = run_cli("scenes");
+  EXPECT_EQ(scenes.exit_code, 0) << scenes.text;
+  for (const char* name : {"truck_loading", "trench_digging", "cluttered_site"}) {
+    EXPECT_THAT(scenes.text, HasSubstr(name));
+  }
+  const Output planners = run_cli("planners");
+  EXPECT_EQ(planners.exit_code, 0);
+  EXPECT_THAT(planners.text, HasSubstr("interpolation"));
+  EXPECT_THAT(planners.text, HasSubstr("sample_dt (double, 0.001:1)"));
+}
+
+TEST_F(Cli, ShippedScenesPassSceneCheck) {
+  for (const char* name : {"truck_loading", "trench_digging", "cluttered_site"}) {
+    const Output o = run_cli("scene check " + kScenes + "/" + name + ".yaml");
+    EXPECT_EQ(o.exit_code, 0) << o.text;
+    EXPECT_THAT(o.text, HasSubstr("OK"));
+  }
+}
+
+TEST_F(Cli, RunWritesAResultForInterpolationOnTruckLoading) {
+  const Output o =
+      run_cli("run --scene " + kScenes +
+              "/truck_loading.yaml --planner interpolation --seed 3 --out " + out_.string());
+  ASSERT_EQ(o.exit_code, 0) << o.text;
+  EXPECT_THAT(o.text, HasSubstr("seed 3"));
+  ASSERT_TRUE(fs::exists(out_ / "result.json"));
+  EXPECT_TRUE(fs::exists(out_ / "report.md"));
+  EXPECT_TRUE(fs::exists(out_ / "trajectory.csv"));
+  std::ifstream in(out_ / "result.json");
+  const auto result = nlohmann::json::parse(in);
+  EXPECT_EQ(result["planner"]["name"], "interpolation");
+  EXPECT_EQ(result["seed"], 3);
+  EXPECT_EQ(result["scene"]["name"], "truck_loading");
+  ASSERT_EQ(result["phases"].size(), 4u);
+  for (const auto& phase : result["phases"]) {
+    EXPECT_EQ(phase["status"], "Exact solution") << phase.dump(2);
+    EXPECT_TRUE(phase.value("collision_free", false)) << phase.dump(2);
+    EXPECT_LT(phase.value("goal_error_m", 1.0), 0.01);
+    EXPECT_LE(phase.value("max_joint_rate_ratio", 2.0), 1.05);
+  }
+  EXPECT_TRUE(result["solved"].get<bool>());
+  EXPECT_GT(result["cycle_time_s"].get<double>(), 5.0);
+  for (const auto& entry : fs::directory_iterator(out_)) {
+    EXPECT_NE(entry.path().filename().string().front(), '.') << "temporary file left behind";
+  }
+}
+
+}  // namespace
