@@ -40,9 +40,15 @@ set(BACKHOE_SCENES_DIR "${PROJECT_SOURCE_DIR}/scenes")
 
 add_subdirectory(core/robot)
 add_subdirectory(core/scene)
+add_subdirectory(core/control)
 add_subdirectory(core/collision)
 add_subdirectory(core/constraints)
-add_subdirectory(core/control)
+# Folders that arrive with later issues join the build when they exist.
+foreach(folder core/perception core/sim core/export)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${folder}/CMakeLists.txt)
+    add_subdirectory(${folder})
+  endif()
+endforeach()
 add_subdirectory(planners)
 add_subdirectory(bench)
 

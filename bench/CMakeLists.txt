@@ -10,3 +10,4 @@ target_link_libraries(backhoe-bench PRIVATE backhoe::bench_runner CLI11::CLI11 s
                       backhoe_warnings)
 target_compile_definitions(backhoe-bench PRIVATE
   BACKHOE_DEFAULT_SCENES_DIR="${BACKHOE_SCENES_DIR}")
+add_subdirectory(micro)

@@ -149,6 +149,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   run->add_option("--param", params, "Planner parameter NAME=VALUE (repeatable)");
 
+  // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
+  // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

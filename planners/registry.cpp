@@ -9,6 +9,7 @@ namespace backhoe {
 const std::vector<PlannerEntry>& planner_registry() {
   // To add a planner: implement backhoe::Planner in planners/<name>/, add one entry here and the
   // sources to planners/CMakeLists.txt. The conformance suite (tests/planners) then covers it.
+  // New entries go at the end of this list, one per planner name (variants are separate names).
   static const std::vector<PlannerEntry> registry = {
       {"interpolation",
        "way-point interpolation: minimum-jerk segments through the operator via points, IK per "

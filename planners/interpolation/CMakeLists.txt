@@ -1,0 +1,3 @@
+backhoe_add_library(planner_interpolation
+  SOURCES interpolation_planner.cpp
+  DEPS backhoe::planner_core)
