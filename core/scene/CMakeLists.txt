@@ -1,3 +1,3 @@
 backhoe_add_library(scene
-  SOURCES scene.cpp scene_mesh.cpp
+  SOURCES scene.cpp scene_mesh.cpp voxelize.cpp
   DEPS backhoe::robot yaml-cpp)
