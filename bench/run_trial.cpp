@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "core/collision/fcl_scene_world.h"
+#include "core/constraints/constraint_set.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
 #include "planners/registry.h"
@@ -55,7 +56,6 @@ struct PathCheck {
   bool valid = true;
   double first_invalid_t = std::numeric_limits<double>::quiet_NaN();
   std::string first_invalid_reason;
-  double max_band_violation_rad = 0.0;
   double min_clearance_m = std::numeric_limits<double>::infinity();
   double max_joint_rate_ratio = 0.0;  // max |qd_j| / velocity limit_j
 };
@@ -74,11 +74,6 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
     for (int j = 0; j < kNumJoints; ++j) {
       out.max_joint_rate_ratio =
           std::max(out.max_joint_rate_ratio, std::abs(qd(j)) / robot.limits()[j].velocity_rad_s);
-    }
-    if (phase.constraints.bucket_angle && phase.spec.loaded) {
-      out.max_band_violation_rad =
-          std::max(out.max_band_violation_rad,
-                   phase.constraints.bucket_angle->violation(robot.task_pose(q).psi));
     }
     if (out.valid) {
       const CollisionResult r = world.check(q, phase.allow);
@@ -190,30 +185,33 @@ TrialSummary run_trial(const RunOptions& options) {
                                    {"reason", check.first_invalid_reason}};
     }
     record["min_clearance_m"] = check.min_clearance_m;
-    record["max_band_violation_rad"] = check.max_band_violation_rad;
     record["max_joint_rate_ratio"] = check.max_joint_rate_ratio;
-    // Constraint scoring proper (per-constraint maxima, integrals, first times) comes with the
-    // constraint model; until then the two constraints the checks above measure are reported.
+    // The phase's constraints scored at the path's own samples (its rates and accelerations
+    // are the planner's, not an interpolant's); margins are treated as linear between them.
+    const auto scores =
+        evaluate(phase.constraints, robot, scene.robot.X_WB, result.path, &world, phase.allow);
     json violated = json::array();
     std::string violated_text;
-    if (check.max_band_violation_rad > 0.0) {
-      violated.push_back(
-          {{"constraint", "bucket_angle_band"}, {"max_violation", check.max_band_violation_rad}});
-      violated_text += "bucket angle";
-    }
-    const double clearance_short = phase.constraints.min_clearance_m - check.min_clearance_m;
-    if (phase.spec.kind != PhaseKind::kDig && clearance_short > 0.0) {
-      violated.push_back({{"constraint", "min_clearance"}, {"max_violation", clearance_short}});
-      violated_text += std::string(violated_text.empty() ? "" : ", ") + "clearance";
+    double band_violation = 0.0;
+    for (const ConstraintEvaluation& e : scores) {
+      if (e.name == "bucket_angle_band") band_violation = e.max_violation;
+      if (!e.violated()) continue;
+      violated.push_back({{"constraint", e.name},
+                          {"unit", e.unit},
+                          {"max_violation", e.max_violation},
+                          {"violation_integral", e.violation_integral},
+                          {"first_violation_time_s", e.first_violation_time_s}});
+      violated_text += (violated_text.empty() ? "" : ", ") + e.name;
     }
     record["constraint_violations"] = violated;
+    record["max_band_violation_rad"] = band_violation;
     all_valid = all_valid && check.valid;
     phases.push_back(record);
     table << "| " << phase.spec.name << " | " << to_string(result.status) << " | "
           << fixed(result.stats.planning_time_s, 4) << " | " << result.stats.collision_checks
           << " | " << fixed(result.path.duration(), 2) << " | " << (check.valid ? "yes" : "NO")
           << " | " << fixed(check.min_clearance_m, 3) << " | "
-          << fixed(check.max_band_violation_rad * 180.0 / M_PI, 2) << " | "
+          << fixed(band_violation * 180.0 / M_PI, 2) << " | "
           << (violated_text.empty() ? "none" : violated_text) << " |\n";
     joined.append(result.path);
     q = q_end;

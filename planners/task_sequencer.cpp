@@ -25,7 +25,7 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
     phase.spec = spec;
     phase.goal_B = to_base(scene, X_BW, spec.goal);
     for (const AnchoredPose& via : spec.via) phase.via_B.push_back(to_base(scene, X_BW, via));
-    phase.constraints = ConstraintSet::from_scene(scene, spec.constraints);
+    phase.constraints = ConstraintSet::from_scene(scene, spec.constraints, spec.loaded);
     phase.allow.bucket_terrain = spec.kind == PhaseKind::kDig;
     phases_.push_back(std::move(phase));
   }
