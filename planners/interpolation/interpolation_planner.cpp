@@ -164,20 +164,26 @@ PlanResult InterpolationPlanner::solve(const PlanningProblem& problem) {
         seg_qs.push_back(q);
         q_prev = q;
       }
-      double stretch = 1.0;
-      const double h = duration / steps;
-      Eigen::Vector4d prev = qs.back(), prev_rate = Eigen::Vector4d::Zero();
-      for (size_t k = 0; k < seg_qs.size(); ++k) {
-        const Eigen::Vector4d rate = (seg_qs[k] - prev) / h;
-        for (int j = 0; j < kNumJoints; ++j) {
-          stretch = std::max(stretch, std::abs(rate(j)) / limits[j].velocity_rad_s);
-          const double acc = std::abs(rate(j) - prev_rate(j)) / h;
-          stretch = std::max(stretch, std::sqrt(acc / settings_.acceleration_limit_rad_s2));
-        }
-        prev = seg_qs[k];
-        prev_rate = rate;
+      // Rates measured as the output trajectory will carry them: the same finite differences
+      // over the segment, starting from rest at its first way-point.
+      const auto m = static_cast<Eigen::Index>(seg_qs.size());
+      Eigen::VectorXd seg_times(m + 1);
+      Eigen::MatrixXd seg_positions(m + 1, kNumJoints);
+      seg_times(0) = ts.back();
+      seg_positions.row(0) = qs.back().transpose();
+      for (Eigen::Index k = 0; k < m; ++k) {
+        seg_times(k + 1) = seg_ts[k];
+        seg_positions.row(k + 1) = seg_qs[k].transpose();
       }
-      if (stretch <= 1.0 + 1e-3) break;
+      const Trajectory rates = Trajectory::from_positions(seg_times, seg_positions);
+      double stretch = 1.0;
+      for (int j = 0; j < kNumJoints; ++j) {
+        stretch =
+            std::max(stretch, rates.yds().col(j).cwiseAbs().maxCoeff() / limits[j].velocity_rad_s);
+        stretch = std::max(stretch, std::sqrt(rates.ydds().col(j).cwiseAbs().maxCoeff() /
+                                              settings_.acceleration_limit_rad_s2));
+      }
+      if (stretch <= 1.0) break;
       duration *= std::min(stretch * 1.02, 4.0);
     }
     ts.insert(ts.end(), seg_ts.begin(), seg_ts.end());
