@@ -7,6 +7,7 @@
 
 #include "core/collision/fcl_scene_world.h"
 #include "core/scene/scene_mesh.h"
+#include "tests/support/test_worlds.h"
 
 namespace backhoe {
 namespace {
@@ -17,8 +18,7 @@ constexpr double kDeg = M_PI / 180.0;
 
 class Constraints : public ::testing::Test {
  protected:
-  const Backhoe robot_ =
-      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  const Backhoe robot_ = testing::shipped_backhoe();
   const Eigen::Vector4d q0_{0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};
 
   // Samples of q0 with the given columns replaced per sample; explicit derivatives.
@@ -140,14 +140,7 @@ TEST_F(Constraints, NoGoZoneAroundTheBucketIsEnteredForTheWholeTrajectory) {
 }
 
 TEST_F(Constraints, ClearanceIsScoredThroughTheCollisionWorld) {
-  Terrain terrain;
-  terrain.origin_xy = Eigen::Vector2d(-15, -15);
-  terrain.size_xy = Eigen::Vector2d(30, 30);
-  terrain.resolution_m = 0.5;
-  TriangleMesh ground = terrain_mesh(terrain);
-  ground.name = "terrain";
-  ground.category = "terrain";
-  const FclSceneWorld world(robot_, Eigen::Isometry3d::Identity(), {ground});
+  const FclSceneWorld world(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
   const double c = world.clearance(q0_);
   ConstraintSet set;
   set.joint_limits = false;

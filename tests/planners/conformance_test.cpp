@@ -9,6 +9,7 @@
 #include "core/collision/fcl_scene_world.h"
 #include "core/scene/scene_mesh.h"
 #include "planners/registry.h"
+#include "tests/support/test_worlds.h"
 
 namespace backhoe {
 namespace {
@@ -20,13 +21,7 @@ constexpr double kDeg = M_PI / 180.0;
 class PlannerConformance : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    Terrain terrain;
-    terrain.origin_xy = Eigen::Vector2d(-15, -15);
-    terrain.size_xy = Eigen::Vector2d(30, 30);
-    terrain.resolution_m = 0.5;
-    TriangleMesh ground = terrain_mesh(terrain);
-    ground.name = "terrain";
-    ground.category = "terrain";
+    const TriangleMesh ground = testing::flat_ground();
     Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
     X_WO.translation() = Eigen::Vector3d(-6.0, 6.0, 1.5);
     TriangleMesh box = box_mesh(Eigen::Vector3d(1, 1, 3), X_WO);
@@ -47,8 +42,7 @@ class PlannerConformance : public ::testing::TestWithParam<std::string> {
     return p;
   }
 
-  const Backhoe robot_ =
-      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  const Backhoe robot_ = testing::shipped_backhoe();
   std::vector<TriangleMesh> meshes_;
   std::unique_ptr<FclSceneWorld> world_;
   const Eigen::Vector4d start_{0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};

@@ -1,0 +1,26 @@
+#pragma once
+// Shared fixtures of the test suites: the shipped excavator and a flat 30 x 30 m site.
+#include <string>
+
+#include "core/robot/backhoe.h"
+#include "core/scene/scene_mesh.h"
+
+namespace backhoe::testing {
+
+inline Backhoe shipped_backhoe() {
+  return Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+}
+
+/// Flat ground at z = 0 over [-15, 15]^2 as a closed terrain mesh named "terrain".
+inline TriangleMesh flat_ground() {
+  Terrain terrain;
+  terrain.origin_xy = Eigen::Vector2d(-15, -15);
+  terrain.size_xy = Eigen::Vector2d(30, 30);
+  terrain.resolution_m = 0.5;
+  TriangleMesh ground = terrain_mesh(terrain);
+  ground.name = "terrain";
+  ground.category = "terrain";
+  return ground;
+}
+
+}  // namespace backhoe::testing
