@@ -57,14 +57,17 @@ std::vector<VoxelKey> surface_voxels(const std::vector<TriangleMesh>& meshes, do
                                 " m, expected a positive length");
   }
   std::vector<VoxelKey> keys;
-  const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * resolution_m);
+  // A face lying exactly on a voxel boundary (a truck floor at 1.6 m on a 0.1 m grid) touches
+  // the voxels on both sides; without a tolerance rounding drops it from both.
+  const double eps = 1e-9 * resolution_m;
+  const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * resolution_m + eps);
   for (const TriangleMesh& mesh : meshes) {
     for (const Eigen::Vector3i& t : mesh.triangles) {
       const Eigen::Vector3d& a = mesh.vertices[t(0)];
       const Eigen::Vector3d& b = mesh.vertices[t(1)];
       const Eigen::Vector3d& c = mesh.vertices[t(2)];
-      const VoxelKey lo = voxel_key(a.cwiseMin(b).cwiseMin(c), resolution_m);
-      const VoxelKey hi = voxel_key(a.cwiseMax(b).cwiseMax(c), resolution_m);
+      const VoxelKey lo = voxel_key(a.cwiseMin(b).cwiseMin(c).array() - eps, resolution_m);
+      const VoxelKey hi = voxel_key(a.cwiseMax(b).cwiseMax(c).array() + eps, resolution_m);
       for (int x = lo.x(); x <= hi.x(); ++x) {
         for (int y = lo.y(); y <= hi.y(); ++y) {
           for (int z = lo.z(); z <= hi.z(); ++z) {
