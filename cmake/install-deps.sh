@@ -9,7 +9,8 @@ PACKAGES=(
   libeigen3-dev                    # linear algebra
   liburdfdom-dev liburdfdom-tools  # URDF loading; check_urdf for the tests
   libyaml-cpp-dev                  # scene files
-  libfcl-dev libccd-dev            # exact collision and distance
+  libfcl-dev libccd-dev            # exact collision and distance, fcl::OcTree
+  liboctomap-dev                   # the collision map (perceived octree backend)
   nlohmann-json3-dev libcli11-dev libspdlog-dev  # JSON, command line, logging
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and micro benchmarks
 )

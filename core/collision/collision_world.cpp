@@ -38,10 +38,18 @@ bool CollisionWorld::is_valid(const Eigen::Vector4d& q, const ContactAllowance& 
 bool CollisionWorld::is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
                                      double resolution_rad, const ContactAllowance& allow) const {
   if (!(resolution_rad > 0.0) || !std::isfinite(resolution_rad)) return false;
-  if (!is_valid(q1, allow)) return false;
+  if (!admissibility(q0).empty() || !admissibility(q1).empty()) {
+    checks_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
   const double span = (q1 - q0).cwiseAbs().maxCoeff();
-  if (!std::isfinite(span)) return false;
   const int segments = std::max(1, static_cast<int>(std::ceil(span / resolution_rad)));
+  return do_is_motion_valid(q0, q1, segments, allow);
+}
+
+bool CollisionWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
+                                        int segments, const ContactAllowance& allow) const {
+  if (!is_valid(q1, allow)) return false;
   // Bisection order (as OMPL's DiscreteMotionValidator): midpoints of ever finer halves, so a
   // collision in the middle of the motion is found after few checks. q0 is assumed checked.
   std::vector<std::pair<int, int>> queue{{0, segments}};

@@ -60,7 +60,8 @@ class CollisionWorld {
   /// with the environment and with itself. Counts one configuration check.
   bool is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow = {}) const;
   /// Checks the straight joint-space segment q0 -> q1 at a joint step of at most `resolution_rad`
-  /// (both ends included), in bisection order so a collision is found early.
+  /// (both ends included), in bisection order so a collision is found early. False when either
+  /// end is not finite or outside the limits, or the resolution is not positive.
   bool is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1, double resolution_rad,
                        const ContactAllowance& allow = {}) const;
   /// Full report of what is wrong with q (all contacts), for results and debugging.
@@ -83,6 +84,13 @@ class CollisionWorld {
                         CollisionResult* result) const = 0;
   virtual double do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const = 0;
   virtual PointProximity do_nearest_obstacle(const Eigen::Vector3d& p_W) const = 0;
+  /// Checks the configurations q0 + (i / segments) (q1 - q0), i = 1 .. segments (q0 is assumed
+  /// checked); q0 and q1 are finite and within limits, so every one of them is. The default goes
+  /// through is_valid in bisection order; a backend may check several configurations per call
+  /// (as VAMP does), counting them with count_checks().
+  virtual bool do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
+                                  int segments, const ContactAllowance& allow) const;
+  void count_checks(uint64_t n) const { checks_.fetch_add(n, std::memory_order_relaxed); }
 
  private:
   /// Empty when q is admissible, otherwise why not (NaN, a joint outside its limits).

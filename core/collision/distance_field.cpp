@@ -1,0 +1,193 @@
+#include "core/collision/distance_field.h"
+
+#include <algorithm>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+namespace backhoe {
+namespace {
+
+void check_positive(double v, const char* what) {
+  if (!(v > 0.0) || !std::isfinite(v)) {
+    std::ostringstream os;
+    os << "DistanceField: " << what << " " << v << ", expected a positive finite value";
+    throw std::invalid_argument(os.str());
+  }
+}
+
+// Closest point of the voxel box `key` to p, and the distance.
+double voxel_box_distance(const VoxelKey& key, double res, const Eigen::Vector3d& p,
+                          Eigen::Vector3d* closest) {
+  const Eigen::Vector3d lo = key.cast<double>() * res;
+  *closest = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(res));
+  return (p - *closest).norm();
+}
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Felzenszwalb and Huttenlocher's exact 1D squared distance transform (lower envelope of
+// parabolas, "Distance transforms of sampled functions", Theory of Computing 8, 2012), carrying
+// the nearest site's index along so the 3D pass yields the nearest occupied cell.
+struct Lines {
+  std::vector<double> f, z;
+  std::vector<int> v;
+  std::vector<int32_t> site;
+  explicit Lines(int n) : f(n), z(n + 1), v(n), site(n) {}
+  void run(std::vector<float>* d2, std::vector<int32_t>* nearest, size_t first, size_t stride,
+           int n) {
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      const size_t i = first + q * stride;
+      f[q] = (*d2)[i];
+      site[q] = (*nearest)[i];
+      if (f[q] == kInf) continue;
+      if (k < 0) {
+        k = 0;
+        v[0] = q;
+        z[0] = -kInf;
+        z[1] = kInf;
+        continue;
+      }
+      // z[0] = -inf stops the loop at k = 0.
+      const auto cross = [&](int p) {
+        return ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p));
+      };
+      double s = cross(v[k]);
+      while (s <= z[k]) s = cross(v[--k]);
+      ++k;
+      v[k] = q;
+      z[k] = s;
+      z[k + 1] = kInf;
+    }
+    if (k < 0) return;  // no site on this line: everything stays infinite
+    int j = 0;
+    for (int q = 0; q < n; ++q) {
+      while (z[j + 1] < q) ++j;
+      const int p = v[j];
+      const size_t i = first + q * stride;
+      (*d2)[i] = static_cast<float>(double(q - p) * (q - p) + f[p]);
+      (*nearest)[i] = site[p];
+    }
+  }
+};
+
+}  // namespace
+
+DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resolution_m,
+                             const DistanceFieldOptions& options)
+    : res_(resolution_m), max_distance_m_(options.max_distance_m), occupied_(occupied) {
+  check_positive(resolution_m, "resolution");
+  check_positive(options.max_distance_m, "maximum distance");
+  check_positive(options.margin_m, "margin");
+  res_f_ = static_cast<float>(res_);
+  inv_res_ = static_cast<float>(1.0 / res_);
+  if (occupied.empty()) return;
+  Eigen::Vector3i lo = occupied.front(), hi = occupied.front();
+  for (const VoxelKey& k : occupied) {
+    lo = lo.cwiseMin(k);
+    hi = hi.cwiseMax(k);
+  }
+  for (int a = 0; a < 3; ++a) {
+    box_lo_[a] = static_cast<float>(lo(a) * res_);
+    box_hi_[a] = static_cast<float>((hi(a) + 1) * res_);
+  }
+  const int margin = static_cast<int>(std::ceil(options.margin_m / res_));
+  origin_key_ = lo.array() - margin;
+  const Eigen::Vector3i n = (hi - lo).array() + 1 + 2 * margin;
+  const double cells = static_cast<double>(n.x()) * n.y() * n.z();
+  if (cells > static_cast<double>(options.max_cells)) {
+    std::ostringstream os;
+    os << "DistanceField: a grid of " << n.transpose() << " cells at " << res_
+       << " m exceeds the limit of " << options.max_cells << " cells";
+    throw std::invalid_argument(os.str());
+  }
+  nx_ = n.x();
+  ny_ = n.y();
+  nz_ = n.z();
+  for (int a = 0; a < 3; ++a) origin_[a] = static_cast<float>(origin_key_(a) * res_);
+
+  const size_t total = static_cast<size_t>(nx_) * ny_ * nz_;
+  // Exact squared distances [cells^2] and nearest occupied cell, one axis at a time.
+  std::vector<float> d2(total, kInf);
+  std::vector<int32_t> nearest(total, -1);
+  for (const VoxelKey& k : occupied) {
+    const size_t i =
+        index(k.x() - origin_key_.x(), k.y() - origin_key_.y(), k.z() - origin_key_.z());
+    d2[i] = 0.0f;
+    nearest[i] = static_cast<int32_t>(i);
+  }
+  const int n_max = std::max({nx_, ny_, nz_});
+  Lines lines(n_max);
+  const size_t sx = 1, sy = static_cast<size_t>(nx_), sz = static_cast<size_t>(nx_) * ny_;
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int iy = 0; iy < ny_; ++iy) lines.run(&d2, &nearest, index(0, iy, iz), sx, nx_);
+  }
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, 0, iz), sy, ny_);
+  }
+  for (int iy = 0; iy < ny_; ++iy) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
+  }
+  values_mm_.resize(total);
+  const double pad = 0.5 * std::sqrt(3.0) * res_;
+  const double cap_m = std::min(options.max_distance_m, 65.0);
+  for (size_t i = 0; i < total; ++i) {
+    const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
+    values_mm_[i] = static_cast<uint16_t>(std::floor(1000.0 * std::max(0.0, d_m - pad)));
+    if (d_m >= cap_m) nearest[i] = -1;  // beyond the cap nearest() searches, as documented
+  }
+  if (options.store_nearest) nearest_ = std::move(nearest);
+}
+
+float DistanceField::outside_bound(float x, float y, float z) const {
+  const float p[3] = {x, y, z};
+  float sq = 0.0f;
+  for (int a = 0; a < 3; ++a) {
+    const float d = std::max({box_lo_[a] - p[a], 0.0f, p[a] - box_hi_[a]});
+    sq += d * d;
+  }
+  return std::sqrt(sq);
+}
+
+PointProximity DistanceField::nearest(const Eigen::Vector3d& p_W, VoxelKey* key_out) const {
+  PointProximity out;
+  out.distance_m = std::numeric_limits<double>::infinity();
+  if (occupied_.empty()) return out;
+  Eigen::Vector3d closest;
+  bool found = false;
+  if (!nearest_.empty()) {
+    const Eigen::Vector3d f = (p_W - Eigen::Vector3d(origin_[0], origin_[1], origin_[2])) / res_;
+    const Eigen::Vector3i ic = f.array().floor().cast<int>();
+    if ((ic.array() >= 0).all() && ic.x() < nx_ && ic.y() < ny_ && ic.z() < nz_) {
+      const int32_t o = nearest_[index(ic.x(), ic.y(), ic.z())];
+      if (o >= 0) {
+        const int ox = o % nx_, oy = (o / nx_) % ny_, oz = o / (nx_ * ny_);
+        const VoxelKey key = origin_key_ + Eigen::Vector3i(ox, oy, oz);
+        out.distance_m = voxel_box_distance(key, res_, p_W, &closest);
+        if (key_out) *key_out = key;
+        found = true;
+      }
+    }
+  }
+  if (!found) {
+    // Far from everything (or no stored nearest voxel): a linear search, rare and exact.
+    for (const VoxelKey& key : occupied_) {
+      Eigen::Vector3d c;
+      const double d = voxel_box_distance(key, res_, p_W, &c);
+      if (d < out.distance_m) {
+        out.distance_m = d;
+        closest = c;
+        if (key_out) *key_out = key;
+      }
+    }
+  }
+  out.nearest_W = closest;
+  const Eigen::Vector3d away = p_W - closest;
+  out.gradient_W =
+      away.norm() > 1e-9 ? Eigen::Vector3d(away.normalized()) : Eigen::Vector3d::Zero();
+  return out;
+}
+
+}  // namespace backhoe

@@ -1,0 +1,101 @@
+#pragma once
+/// @file
+/// A dense Euclidean distance field of an occupancy map, for the fast checker and for potential
+/// fields. The distance transform is the exact separable one of Felzenszwalb and Huttenlocher
+/// (2012), with the nearest occupied cell carried along. OctoMap's dynamicEDT3D was the first
+/// choice and was measured: 6.7 s and ~300 MB for the 12.6 M-cell cluttered_site grid (it keeps
+/// 24 bytes per cell and propagates a brushfire), and its brushfire is not guaranteed exact
+/// while this checker needs a true lower bound; the separable transform is exact and ~20x faster.
+///
+/// Grid: the occupied voxels' bounding box grown by `margin_m`, cells aligned with the map's
+/// voxels. Per cell it stores F = max(0, D - sqrt(3)/2 res) in millimetres (rounded down), D being
+/// the distance between the cell centre and the nearest occupied voxel centre, capped at
+/// `max_distance_m`. Since whatever is in an occupied voxel lies within sqrt(3)/2 res of its
+/// centre, for a point p in a cell of centre c
+///     distance(p, occupied content) >= F - |p - c|            (lower_bound())
+/// Outside the grid the distance to the occupied voxels' bounding box is a lower bound too.
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "core/collision/collision_world.h"
+#include "core/scene/voxelize.h"
+
+namespace backhoe {
+
+struct DistanceFieldOptions {
+  double max_distance_m = 3.0;   ///< distances saturate here (lower bounds stay valid)
+  double margin_m = 1.0;         ///< grid extent beyond the occupied voxels
+  bool store_nearest = true;     ///< keep the nearest occupied voxel per cell (nearest())
+  size_t max_cells = 200000000;  ///< refuse larger grids (std::invalid_argument)
+};
+
+class DistanceField {
+ public:
+  /// Throws std::invalid_argument for a resolution, margin or maximum distance that is not
+  /// positive and finite, or a grid over `max_cells`. No occupied voxel gives an empty field
+  /// (every point is free; nearest() reports an infinite distance).
+  DistanceField(const std::vector<VoxelKey>& occupied, double resolution_m,
+                const DistanceFieldOptions& options = {});
+
+  bool empty() const { return values_mm_.empty(); }
+  double resolution_m() const { return res_; }
+  Eigen::Vector3i size() const { return Eigen::Vector3i(nx_, ny_, nz_); }
+  double max_distance_m() const { return max_distance_m_; }
+
+  /// Lower bound [m] of the distance from p_W to anything inside an occupied voxel (may be
+  /// negative: then p may be inside). +infinity for an empty field.
+  float lower_bound(float x, float y, float z) const {
+    if (values_mm_.empty()) return INFINITY;
+    const float fx = (x - origin_[0]) * inv_res_, fy = (y - origin_[1]) * inv_res_,
+                fz = (z - origin_[2]) * inv_res_;
+    if (!(fx >= 0.0f && fy >= 0.0f && fz >= 0.0f && fx < nx_ && fy < ny_ && fz < nz_)) {
+      return outside_bound(x, y, z);
+    }
+    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
+    const float dx = (fx - ix - 0.5f) * res_f_, dy = (fy - iy - 0.5f) * res_f_,
+                dz = (fz - iz - 0.5f) * res_f_;
+    return 0.001f * values_mm_[index(ix, iy, iz)] - std::sqrt(dx * dx + dy * dy + dz * dz);
+  }
+  /// True when the sphere (centre p_W, radius r) certainly touches nothing occupied.
+  bool sphere_free(float x, float y, float z, float r) const {
+    if (values_mm_.empty()) return true;
+    const float fx = (x - origin_[0]) * inv_res_, fy = (y - origin_[1]) * inv_res_,
+                fz = (z - origin_[2]) * inv_res_;
+    if (!(fx >= 0.0f && fy >= 0.0f && fz >= 0.0f && fx < nx_ && fy < ny_ && fz < nz_)) {
+      return outside_bound(x, y, z) > r;
+    }
+    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
+    const float slack = 0.001f * values_mm_[index(ix, iy, iz)] - r;
+    if (slack <= 0.0f) return false;
+    const float dx = (fx - ix - 0.5f) * res_f_, dy = (fy - iy - 0.5f) * res_f_,
+                dz = (fz - iz - 0.5f) * res_f_;
+    return slack * slack > dx * dx + dy * dy + dz * dz;
+  }
+
+  /// Nearest occupied voxel (its closest point to p_W, the distance to it, the unit gradient of
+  /// the distance). Exact for the voxel boxes up to the transform's choice among voxel centres;
+  /// beyond max_distance_m it searches every occupied voxel. `object` is left empty.
+  /// `key`, when given, receives the nearest voxel's key.
+  PointProximity nearest(const Eigen::Vector3d& p_W, VoxelKey* key = nullptr) const;
+
+ private:
+  size_t index(int ix, int iy, int iz) const {
+    return (static_cast<size_t>(iz) * ny_ + iy) * nx_ + ix;
+  }
+  float outside_bound(float x, float y, float z) const;
+
+  double res_ = 0.1;
+  float res_f_ = 0.1f, inv_res_ = 10.0f;
+  double max_distance_m_ = 3.0;
+  float origin_[3] = {0, 0, 0};  ///< lower corner of cell (0, 0, 0) [m]
+  Eigen::Vector3i origin_key_ = Eigen::Vector3i::Zero();
+  int nx_ = 0, ny_ = 0, nz_ = 0;
+  float box_lo_[3] = {0, 0, 0}, box_hi_[3] = {0, 0, 0};  ///< occupied voxels' bounds [m]
+  std::vector<uint16_t> values_mm_;
+  std::vector<int32_t> nearest_;  ///< linear index of the nearest occupied cell, -1 if none
+  std::vector<VoxelKey> occupied_;
+};
+
+}  // namespace backhoe

@@ -1,0 +1,64 @@
+#pragma once
+/// @file
+/// The fast collision backend: the robot as conservative spheres (core/collision/sphere_model.h)
+/// against a distance field of the map (core/collision/distance_field.h), in the manner of VAMP
+/// (Thomason, Kingston, Kavraki, "Motions in microseconds via vectorized sampling-based
+/// planning", ICRA 2024).
+///
+/// Per configuration: forward kinematics of the four joints in one pass (float link poses), then
+/// for every shape its bounding sphere, only if that is not certainly free its block spheres,
+/// only then its leaf spheres (structure of arrays, transformed in a vectorisable loop), with
+/// an exit at the first leaf in collision. Self collision (non-adjacent links, as FclSceneWorld)
+/// is sphere against sphere through the same hierarchy. Edges are checked in bisection order
+/// inside one call.
+///
+/// Conservative by construction: every shape's volume is inside its leaves, every voxel's
+/// content inside the field's bound, so a configuration FclSceneWorld finds in collision (on the
+/// geometry the map was made from) is never reported free. The padding (leaf half diagonal,
+/// the field's voxel bound) costs false positives near surfaces. clearance() is a lower bound
+/// that saturates at DistanceFieldOptions::max_distance_m.
+///
+/// Dig allowance: the bucket's spheres are tested against a second field built without the
+/// map's terrain-labelled voxels (VoxelMap::terrain); contacts name "terrain" or "map".
+#include <memory>
+#include <string>
+
+#include "core/collision/collision_world.h"
+#include "core/collision/distance_field.h"
+#include "core/collision/sphere_model.h"
+#include "core/collision/voxel_map.h"
+
+namespace backhoe {
+
+struct FastWorldOptions {
+  SphereModelOptions spheres;
+  DistanceFieldOptions field;
+};
+
+class FastWorld final : public CollisionWorld {
+ public:
+  /// `robot` must outlive the world. Throws std::invalid_argument for bad options or a map
+  /// resolution that is not positive (see DistanceField).
+  FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const VoxelMap& map,
+            const FastWorldOptions& options = {});
+  ~FastWorld() override;
+
+  std::string name() const override { return "fast"; }
+  const SphereModel& spheres() const;
+  const DistanceField& field() const;
+
+ protected:
+  bool do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const override;
+  void do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
+                CollisionResult* result) const override;
+  double do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const override;
+  PointProximity do_nearest_obstacle(const Eigen::Vector3d& p_W) const override;
+  bool do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1, int segments,
+                          const ContactAllowance& allow) const override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace backhoe

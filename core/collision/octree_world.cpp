@@ -1,0 +1,313 @@
+#include "core/collision/octree_world.h"
+
+#include <fcl/fcl.h>
+#include <octomap/OcTree.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace backhoe {
+namespace {
+
+using Geometry = std::shared_ptr<fcl::CollisionGeometryd>;
+
+Geometry make_shape(const LinkShape& shape) {
+  switch (shape.type) {
+    case LinkShape::Type::kBox:
+      return std::make_shared<fcl::Boxd>(shape.size.x(), shape.size.y(), shape.size.z());
+    case LinkShape::Type::kCylinder:
+      return std::make_shared<fcl::Cylinderd>(shape.size.x(), shape.size.y());
+    case LinkShape::Type::kSphere:
+      return std::make_shared<fcl::Sphered>(shape.size.x());
+  }
+  return nullptr;
+}
+
+double bounding_radius(const LinkShape& shape) {
+  switch (shape.type) {
+    case LinkShape::Type::kBox:
+      return 0.5 * shape.size.norm();
+    case LinkShape::Type::kCylinder:
+      return std::hypot(shape.size.x(), 0.5 * shape.size.y());
+    case LinkShape::Type::kSphere:
+      return shape.size.x();
+  }
+  return 0.0;
+}
+
+bool adjacent(LinkId a, LinkId b) {
+  return std::abs(static_cast<int>(a) - static_cast<int>(b)) <= 1;
+}
+
+int floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+std::vector<VoxelKey> coarsen(const std::vector<VoxelKey>& keys, int factor) {
+  std::vector<VoxelKey> out;
+  out.reserve(keys.size());
+  for (const VoxelKey& k : keys) {
+    out.emplace_back(floor_div(k.x(), factor), floor_div(k.y(), factor), floor_div(k.z(), factor));
+  }
+  sort_unique(&out);
+  return out;
+}
+
+bool key_less(const VoxelKey& a, const VoxelKey& b) {
+  return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+}
+
+}  // namespace
+
+struct OctreeWorld::Impl {
+  struct Map {
+    std::string name;  // "map" or "terrain"
+    bool terrain = false;
+    std::shared_ptr<octomap::OcTree> tree;
+    std::shared_ptr<fcl::OcTreed> geometry;
+    Eigen::AlignedBox3d bounds_W;  // of the occupied voxels
+  };
+  struct RobotShape {
+    LinkShape shape;
+    Geometry geometry;
+    double radius = 0.0;
+  };
+  double resolution = 0.1;
+  size_t voxels = 0;
+  std::vector<Map> maps;
+  std::vector<RobotShape> shapes;
+  std::vector<std::pair<int, int>> self_pairs;
+
+  void add_map(const std::vector<VoxelKey>& keys, const std::string& name, bool terrain) {
+    if (keys.empty()) return;
+    Map map;
+    map.name = name;
+    map.terrain = terrain;
+    map.tree = std::make_shared<octomap::OcTree>(resolution);
+    fill_octree(keys, map.tree.get());
+    map.geometry =
+        std::make_shared<fcl::OcTreed>(std::static_pointer_cast<const octomap::OcTree>(map.tree));
+    map.geometry->computeLocalAABB();
+    for (const VoxelKey& k : keys) {
+      map.bounds_W.extend(k.cast<double>() * resolution);
+      map.bounds_W.extend((k.cast<double>().array() + 1.0).matrix() * resolution);
+    }
+    maps.push_back(std::move(map));
+  }
+
+  std::vector<fcl::Transform3d> shape_poses(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                                            const Eigen::Vector4d& q) const {
+    const LinkPoses X_BL = robot.forward_kinematics(q);
+    std::vector<fcl::Transform3d> poses(shapes.size());
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      const LinkShape& s = shapes[i].shape;
+      poses[i] = fcl::Transform3d((X_WB * X_BL[static_cast<int>(s.link)] * s.X_LS).matrix());
+    }
+    return poses;
+  }
+
+  // Calls visit(shape, map or other shape, is_self) for every pair that may touch within
+  // `margin`; stops when visit returns false.
+  template <typename Visit>
+  void for_each_pair(const std::vector<fcl::Transform3d>& poses, const ContactAllowance& allow,
+                     double margin, Visit&& visit) const {
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      const LinkShape& s = shapes[i].shape;
+      if (s.link == LinkId::kBase) continue;  // the undercarriage stands on the ground
+      const Eigen::Vector3d c = poses[i].translation();
+      const double r = shapes[i].radius + margin;
+      const Eigen::AlignedBox3d box(c.array() - r, c.array() + r);
+      for (size_t k = 0; k < maps.size(); ++k) {
+        if (maps[k].terrain && allow.bucket_terrain && s.link == LinkId::kBucket) continue;
+        if (!maps[k].bounds_W.intersects(box)) continue;
+        if (!visit(static_cast<int>(i), static_cast<int>(k), false)) return;
+      }
+    }
+    for (const auto& [a, b] : self_pairs) {
+      if (!visit(a, b, true)) return;
+    }
+  }
+
+  void build(const Backhoe& robot, const VoxelMap& map, const OctreeWorldOptions& options) {
+    if (options.depth < 1 || options.depth > 16) {
+      throw std::invalid_argument("OctreeWorld: depth " + std::to_string(options.depth) +
+                                  ", expected 1 .. 16");
+    }
+    if (!(map.resolution_m > 0.0) || !std::isfinite(map.resolution_m)) {
+      throw std::invalid_argument("OctreeWorld: map resolution " +
+                                  std::to_string(map.resolution_m) +
+                                  " m, expected a positive length");
+    }
+    const int factor = 1 << (16 - options.depth);
+    resolution = map.resolution_m * factor;
+    std::vector<VoxelKey> occupied = coarsen(map.occupied, factor);
+    std::vector<VoxelKey> terrain = coarsen(map.terrain, factor);
+    std::vector<VoxelKey> others_fine;
+    {
+      std::vector<VoxelKey> all = map.occupied, labels = map.terrain;
+      sort_unique(&all);
+      sort_unique(&labels);
+      std::set_difference(all.begin(), all.end(), labels.begin(), labels.end(),
+                          std::back_inserter(others_fine), key_less);
+    }
+    const std::vector<VoxelKey> others = coarsen(others_fine, factor);
+    // A coarse voxel holding anything but terrain stays forbidden for the bucket.
+    std::vector<VoxelKey> terrain_only;
+    std::set_difference(terrain.begin(), terrain.end(), others.begin(), others.end(),
+                        std::back_inserter(terrain_only), key_less);
+    voxels = occupied.size();
+    add_map(others, "map", false);
+    add_map(terrain_only, "terrain", true);
+    for (const LinkShape& shape : robot.collision_shapes()) {
+      shapes.push_back({shape, make_shape(shape), bounding_radius(shape)});
+    }
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      for (size_t j = i + 1; j < shapes.size(); ++j) {
+        if (!adjacent(shapes[i].shape.link, shapes[j].shape.link)) {
+          self_pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
+        }
+      }
+    }
+  }
+
+  const fcl::CollisionGeometryd* other(int k, bool self) const {
+    return self ? shapes[k].geometry.get()
+                : static_cast<const fcl::CollisionGeometryd*>(maps[k].geometry.get());
+  }
+};
+
+OctreeWorld::OctreeWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const VoxelMap& map,
+                         const OctreeWorldOptions& options)
+    : CollisionWorld(robot, X_WB), impl_(std::make_unique<Impl>()) {
+  impl_->build(robot, map, options);
+}
+
+OctreeWorld::OctreeWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                         const octomap::OcTree& tree, const std::vector<VoxelKey>& terrain,
+                         const OctreeWorldOptions& options)
+    : OctreeWorld(robot, X_WB, voxel_map_from_octree(tree, terrain), options) {}
+
+OctreeWorld::~OctreeWorld() = default;
+
+double OctreeWorld::query_resolution_m() const { return impl_->resolution; }
+size_t OctreeWorld::num_voxels() const { return impl_->voxels; }
+
+bool OctreeWorld::do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
+  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
+  fcl::CollisionRequestd request;
+  bool collides = false;
+  impl_->for_each_pair(poses, allow, 0.0, [&](int i, int k, bool self) {
+    fcl::CollisionResultd result;
+    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
+    fcl::collide(impl_->shapes[i].geometry.get(), poses[i], impl_->other(k, self), X_other, request,
+                 result);
+    collides = result.isCollision();
+    return !collides;
+  });
+  return !collides;
+}
+
+void OctreeWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
+                           CollisionResult* out) const {
+  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
+  fcl::CollisionRequestd request(1, true);
+  impl_->for_each_pair(poses, allow, 0.0, [&](int i, int k, bool self) {
+    fcl::CollisionResultd result;
+    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
+    fcl::collide(impl_->shapes[i].geometry.get(), poses[i], impl_->other(k, self), X_other, request,
+                 result);
+    if (result.isCollision()) {
+      Contact contact;
+      contact.robot_part = impl_->shapes[i].shape.name;
+      contact.self = self;
+      contact.other = self ? impl_->shapes[k].shape.name : impl_->maps[k].name;
+      if (result.numContacts() > 0) contact.p_W = result.getContact(0).pos;
+      out->contacts.push_back(std::move(contact));
+    }
+    return true;
+  });
+  out->valid = out->contacts.empty();
+  if (!out->valid) {
+    std::ostringstream os;
+    for (size_t c = 0; c < out->contacts.size(); ++c) {
+      os << (c ? ", " : "") << out->contacts[c].robot_part << " touches " << out->contacts[c].other;
+    }
+    out->reason = os.str();
+  }
+}
+
+double OctreeWorld::do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
+  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
+  double best = std::numeric_limits<double>::infinity();
+  fcl::DistanceRequestd request;
+  impl_->for_each_pair(poses, allow, 1e3, [&](int i, int k, bool self) {
+    const auto& a = impl_->shapes[i];
+    if (!self) {
+      // Only maps whose bounds come closer than the best distance so far can lower it.
+      const Eigen::Vector3d c = poses[i].translation();
+      const double r = a.radius + best;
+      if (std::isfinite(best) &&
+          !impl_->maps[k].bounds_W.intersects(Eigen::AlignedBox3d(c.array() - r, c.array() + r))) {
+        return true;
+      }
+    }
+    fcl::DistanceResultd result;
+    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
+    fcl::distance(a.geometry.get(), poses[i], impl_->other(k, self), X_other, request, result);
+    best = std::min(best, std::max(0.0, result.min_distance));
+    return best > 0.0;
+  });
+  return best;
+}
+
+PointProximity OctreeWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const {
+  // Directly on OctoMap: occupied leaves in a box around p that grows until the nearest one
+  // found is closer than the box's half size (then nothing outside the box can be nearer).
+  PointProximity out;
+  out.distance_m = std::numeric_limits<double>::infinity();
+  for (const Impl::Map& map : impl_->maps) {
+    const Eigen::Vector3d lo = map.bounds_W.min(), hi = map.bounds_W.max();
+    const double to_box = (p_W - p_W.cwiseMax(lo).cwiseMin(hi)).norm();
+    const double extent = (hi - lo).norm();
+    for (double half = to_box + 2.0 * impl_->resolution;; half *= 2.0) {
+      const Eigen::Vector3d qlo = (p_W.array() - half).matrix().cwiseMax(lo);
+      const Eigen::Vector3d qhi = (p_W.array() + half).matrix().cwiseMin(hi);
+      double best = std::numeric_limits<double>::infinity();
+      Eigen::Vector3d best_point = Eigen::Vector3d::Zero();
+      const octomap::point3d bmin(static_cast<float>(qlo.x()), static_cast<float>(qlo.y()),
+                                  static_cast<float>(qlo.z()));
+      const octomap::point3d bmax(static_cast<float>(qhi.x()), static_cast<float>(qhi.y()),
+                                  static_cast<float>(qhi.z()));
+      for (auto it = map.tree->begin_leafs_bbx(bmin, bmax), end = map.tree->end_leafs_bbx();
+           it != end; ++it) {
+        if (!map.tree->isNodeOccupied(*it)) continue;
+        const Eigen::Vector3d c(it.getX(), it.getY(), it.getZ());
+        const double h = 0.5 * it.getSize();
+        const Eigen::Vector3d c_lo = c.array() - h, c_hi = c.array() + h;
+        const Eigen::Vector3d nearest = p_W.cwiseMax(c_lo).cwiseMin(c_hi);
+        const double d = (p_W - nearest).norm();
+        if (d < best) {
+          best = d;
+          best_point = nearest;
+        }
+      }
+      if (best <= half || half > to_box + extent) {
+        if (best < out.distance_m) {
+          out.distance_m = best;
+          out.nearest_W = best_point;
+          out.object = map.name;
+        }
+        break;
+      }
+    }
+  }
+  if (std::isfinite(out.distance_m)) {
+    const Eigen::Vector3d away = p_W - out.nearest_W;
+    out.gradient_W =
+        away.norm() > 1e-9 ? Eigen::Vector3d(away.normalized()) : Eigen::Vector3d::Zero();
+  }
+  return out;
+}
+
+}  // namespace backhoe

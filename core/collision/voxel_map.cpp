@@ -1,0 +1,145 @@
+#include "core/collision/voxel_map.h"
+
+#include <octomap/OcTree.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace backhoe {
+namespace {
+
+// OctoMap keys are voxel indices shifted by half the key range (tree_max_val).
+constexpr int kKeyOffset = 32768;
+
+bool key_less(const VoxelKey& a, const VoxelKey& b);
+
+void check_resolution(double resolution_m, const char* where) {
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) {
+    throw std::invalid_argument(std::string(where) + ": resolution " +
+                                std::to_string(resolution_m) + " m, expected a positive length");
+  }
+}
+
+// Every voxel a triangle of `meshes` touches, boundaries included. core/scene's surface_voxels
+// tests the exact voxel box and only the voxels of the triangle's bounding box, so a face lying
+// on a voxel boundary plane (the truck's bed at z = 1.6 m on a 0.1 m grid) can fall between the
+// two layers by one rounding error and give no voxel at all. A collision map must not lose
+// surfaces: here the candidate range and the box grow by 1e-6 voxel.
+std::vector<VoxelKey> touched_voxels(const std::vector<TriangleMesh>& meshes, double res) {
+  std::vector<VoxelKey> keys;
+  const double eps = 1e-6 * res;
+  const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * res + eps);
+  for (const TriangleMesh& mesh : meshes) {
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      const Eigen::Vector3d& a = mesh.vertices[t(0)];
+      const Eigen::Vector3d& b = mesh.vertices[t(1)];
+      const Eigen::Vector3d& c = mesh.vertices[t(2)];
+      const VoxelKey lo = voxel_key(a.cwiseMin(b).cwiseMin(c).array() - eps, res);
+      const VoxelKey hi = voxel_key(a.cwiseMax(b).cwiseMax(c).array() + eps, res);
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        for (int y = lo.y(); y <= hi.y(); ++y) {
+          for (int z = lo.z(); z <= hi.z(); ++z) {
+            const VoxelKey key(x, y, z);
+            if (triangle_box_overlap(voxel_center(key, res), half, a, b, c)) keys.push_back(key);
+          }
+        }
+      }
+    }
+  }
+  sort_unique(&keys);
+  return keys;
+}
+
+bool key_less(const VoxelKey& a, const VoxelKey& b) {
+  if (a.x() != b.x()) return a.x() < b.x();
+  if (a.y() != b.y()) return a.y() < b.y();
+  return a.z() < b.z();
+}
+
+}  // namespace
+
+void sort_unique(std::vector<VoxelKey>* keys) {
+  std::sort(keys->begin(), keys->end(), key_less);
+  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+}
+
+VoxelMap oracle_voxel_map(const std::vector<TriangleMesh>& meshes, double resolution_m) {
+  check_resolution(resolution_m, "oracle_voxel_map");
+  std::vector<TriangleMesh> ground, others;
+  for (const TriangleMesh& mesh : meshes) {
+    (mesh.category == "terrain" ? ground : others).push_back(mesh);
+  }
+  VoxelMap map;
+  map.resolution_m = resolution_m;
+  const std::vector<VoxelKey> ground_keys = touched_voxels(ground, resolution_m);
+  const std::vector<VoxelKey> other_keys = touched_voxels(others, resolution_m);
+  std::set_difference(ground_keys.begin(), ground_keys.end(), other_keys.begin(), other_keys.end(),
+                      std::back_inserter(map.terrain), key_less);
+  std::set_union(ground_keys.begin(), ground_keys.end(), other_keys.begin(), other_keys.end(),
+                 std::back_inserter(map.occupied), key_less);
+  return map;
+}
+
+VoxelMap oracle_voxel_map(const Scene& scene, double resolution_m) {
+  return oracle_voxel_map(scene_meshes(scene), resolution_m);
+}
+
+VoxelMap voxel_map_from_octree(const octomap::OcTree& tree, const std::vector<VoxelKey>& terrain) {
+  VoxelMap map;
+  map.resolution_m = tree.getResolution();
+  check_resolution(map.resolution_m, "voxel_map_from_octree");
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    // A pruned leaf at depth d covers 2^(max_depth - d) voxels per axis.
+    const int span = 1 << (max_depth - it.getDepth());
+    const octomap::OcTreeKey k = it.getIndexKey();
+    for (int dx = 0; dx < span; ++dx) {
+      for (int dy = 0; dy < span; ++dy) {
+        for (int dz = 0; dz < span; ++dz) {
+          map.occupied.emplace_back(static_cast<int>(k[0]) - kKeyOffset + dx,
+                                    static_cast<int>(k[1]) - kKeyOffset + dy,
+                                    static_cast<int>(k[2]) - kKeyOffset + dz);
+        }
+      }
+    }
+  }
+  sort_unique(&map.occupied);
+  std::vector<VoxelKey> labels = terrain;
+  sort_unique(&labels);
+  std::set_intersection(labels.begin(), labels.end(), map.occupied.begin(), map.occupied.end(),
+                        std::back_inserter(map.terrain), key_less);
+  return map;
+}
+
+std::vector<VoxelKey> terrain_voxels_near_surface(
+    const std::vector<VoxelKey>& occupied, double resolution_m, const Terrain& terrain,
+    double band_m, const std::optional<Eigen::AlignedBox3d>& dig_zone_W) {
+  check_resolution(resolution_m, "terrain_voxels_near_surface");
+  if (!(band_m >= 0.0) || !std::isfinite(band_m)) {
+    throw std::invalid_argument("terrain_voxels_near_surface: band " + std::to_string(band_m) +
+                                " m, expected a length >= 0");
+  }
+  std::vector<VoxelKey> out;
+  for (const VoxelKey& key : occupied) {
+    const Eigen::Vector3d c = voxel_center(key, resolution_m);
+    if (dig_zone_W && !dig_zone_W->contains(c)) continue;
+    if (c.z() <= terrain.height_at(c.x(), c.y()) + band_m) out.push_back(key);
+  }
+  return out;
+}
+
+void fill_octree(const std::vector<VoxelKey>& keys, octomap::OcTree* tree) {
+  for (const VoxelKey& k : keys) {
+    const octomap::OcTreeKey key(static_cast<octomap::key_type>(k.x() + kKeyOffset),
+                                 static_cast<octomap::key_type>(k.y() + kKeyOffset),
+                                 static_cast<octomap::key_type>(k.z() + kKeyOffset));
+    tree->updateNode(key, tree->getClampingThresMaxLog(), /*lazy_eval=*/true);
+  }
+  tree->updateInnerOccupancy();
+  tree->prune();
+}
+
+}  // namespace backhoe

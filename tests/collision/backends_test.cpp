@@ -1,0 +1,554 @@
+// The octree and fast backends against the exact scene (FclSceneWorld) on the same geometry.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <memory>
+#include <random>
+
+#include <octomap/OcTree.h>
+#include "core/collision/distance_field.h"
+#include "core/collision/fast_world.h"
+#include "core/collision/fcl_scene_world.h"
+#include "core/collision/octree_world.h"
+#include "core/collision/sphere_model.h"
+#include "core/collision/voxel_map.h"
+#include "core/scene/scene_mesh.h"
+#include "core/scene/seed.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr double kRes = 0.1;
+const Eigen::Vector4d kRaised(0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg);
+
+const Backhoe& robot() {
+  static const Backhoe r =
+      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  return r;
+}
+
+Eigen::Vector4d random_q(std::mt19937_64& rng) {
+  Eigen::Vector4d q;
+  for (int j = 0; j < kNumJoints; ++j) {
+    q(j) = std::uniform_real_distribution<double>(robot().limits()[j].lower_rad,
+                                                  robot().limits()[j].upper_rad)(rng);
+  }
+  return q;
+}
+
+std::vector<TriangleMesh> flat_ground_with(const std::vector<TriangleMesh>& extra = {}) {
+  Terrain terrain;
+  terrain.origin_xy = Eigen::Vector2d(-15, -15);
+  terrain.size_xy = Eigen::Vector2d(30, 30);
+  terrain.resolution_m = 0.5;
+  std::vector<TriangleMesh> meshes{terrain_mesh(terrain)};
+  meshes.front().name = "terrain";
+  meshes.front().category = "terrain";
+  meshes.insert(meshes.end(), extra.begin(), extra.end());
+  return meshes;
+}
+
+// The three backends on one geometry: exact meshes, and the oracle map made from them.
+struct Backends {
+  std::unique_ptr<FclSceneWorld> exact;
+  std::unique_ptr<OctreeWorld> octree;
+  std::unique_ptr<FastWorld> fast;
+  Backends(const Eigen::Isometry3d& X_WB, const std::vector<TriangleMesh>& meshes) {
+    const VoxelMap map = oracle_voxel_map(meshes, kRes);
+    exact = std::make_unique<FclSceneWorld>(robot(), X_WB, meshes);
+    octree = std::make_unique<OctreeWorld>(robot(), X_WB, map);
+    fast = std::make_unique<FastWorld>(robot(), X_WB, map);
+  }
+  std::vector<const CollisionWorld*> all() const { return {exact.get(), octree.get(), fast.get()}; }
+};
+
+const Backends& flat_backends() {
+  static const Backends b(Eigen::Isometry3d::Identity(), flat_ground_with());
+  return b;
+}
+
+const Scene& shipped(const std::string& name) {
+  static std::map<std::string, Scene> scenes;
+  auto it = scenes.find(name);
+  if (it == scenes.end()) {
+    it = scenes.emplace(name, load_scene(std::string(BACKHOE_SCENES_DIR) + "/" + name + ".yaml"))
+             .first;
+  }
+  return it->second;
+}
+
+const Backends& scene_backends(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<Backends>> cache;
+  auto& slot = cache[name];
+  if (!slot) {
+    const Scene& scene = shipped(name);
+    slot = std::make_unique<Backends>(scene.robot.X_WB, scene_meshes(scene));
+  }
+  return *slot;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sphere model
+
+std::vector<Eigen::Vector3d> surface_samples_S(const LinkShape& shape, std::mt19937_64& rng,
+                                               int n) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Eigen::Vector3d> out;
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    switch (shape.type) {
+      case LinkShape::Type::kBox: {
+        const int axis = i % 3;
+        p(axis) = (i / 3) % 2 ? 1.0 : -1.0;  // on a face; corners and edges come with u = +-1
+        if (i < 8) p = Eigen::Vector3d(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1);
+        out.push_back(0.5 * shape.size.cwiseProduct(p));
+        break;
+      }
+      case LinkShape::Type::kCylinder: {
+        const double a = M_PI * u(rng), R = shape.size.x(), L = shape.size.y();
+        if (i % 3 == 0) {  // a cap, rim included
+          const double rho = R * std::sqrt(std::abs(u(rng)));
+          out.emplace_back(rho * std::cos(a), rho * std::sin(a), (i % 2 ? 0.5 : -0.5) * L);
+        } else {
+          out.emplace_back(R * std::cos(a), R * std::sin(a), 0.5 * L * u(rng));
+        }
+        break;
+      }
+      case LinkShape::Type::kSphere:
+        out.push_back(shape.size.x() * p.normalized());
+        break;
+    }
+  }
+  return out;
+}
+
+TEST(SphereModel, EveryLinkSurfaceSampleIsInsideALeafOfItsShape) {
+  const SphereModel model = make_sphere_model(robot().collision_shapes());
+  ASSERT_EQ(model.shapes.size(), robot().collision_shapes().size());
+  std::mt19937_64 rng(11);
+  int samples = 0;
+  for (size_t s = 0; s < model.shapes.size(); ++s) {
+    const LinkShape& shape = robot().collision_shapes()[s];
+    const SphereModel::Node& node = model.shapes[s];
+    EXPECT_EQ(node.link, shape.link);
+    for (const Eigen::Vector3d& p_S : surface_samples_S(shape, rng, 3000)) {
+      const Eigen::Vector3f p_L = (shape.X_LS * p_S).cast<float>();
+      EXPECT_LE((p_L - node.c_L).norm(), node.radius) << shape.name;
+      bool in_block = false, in_leaf = false;
+      for (int b = node.first; b < node.first + node.count; ++b) {
+        const SphereModel::Node& block = model.blocks[b];
+        if ((p_L - block.c_L).norm() > block.radius) continue;
+        in_block = true;
+        for (int l = block.first; l < block.first + block.count; ++l) {
+          if ((p_L - Eigen::Vector3f(model.x[l], model.y[l], model.z[l])).norm() <= model.r[l]) {
+            in_leaf = true;
+            EXPECT_EQ(model.leaf_shape[l], static_cast<int>(s));
+          }
+        }
+      }
+      EXPECT_TRUE(in_block && in_leaf) << shape.name << " sample " << p_S.transpose();
+      ++samples;
+    }
+  }
+  EXPECT_EQ(samples, 3000 * static_cast<int>(model.shapes.size()));
+}
+
+TEST(SphereModel, CoversCylindersAndSpheresAndRejectsBadBounds) {
+  std::vector<LinkShape> shapes(2);
+  shapes[0].type = LinkShape::Type::kCylinder;
+  shapes[0].size = Eigen::Vector3d(0.3, 1.7, 0);
+  shapes[0]
+      .X_LS.translate(Eigen::Vector3d(1, 2, 3))
+      .rotate(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()));
+  shapes[1].type = LinkShape::Type::kSphere;
+  shapes[1].size = Eigen::Vector3d(0.25, 0, 0);
+  const SphereModel model = make_sphere_model(shapes);
+  std::mt19937_64 rng(3);
+  for (size_t s = 0; s < shapes.size(); ++s) {
+    for (const Eigen::Vector3d& p_S : surface_samples_S(shapes[s], rng, 2000)) {
+      const Eigen::Vector3f p = (shapes[s].X_LS * p_S).cast<float>();
+      bool covered = false;
+      for (size_t l = 0; l < model.num_leaves() && !covered; ++l) {
+        covered = (p - Eigen::Vector3f(model.x[l], model.y[l], model.z[l])).norm() <= model.r[l];
+      }
+      EXPECT_TRUE(covered) << s << ": " << p_S.transpose();
+    }
+  }
+  SphereModelOptions bad;
+  bad.max_leaf_m = 0.0;
+  EXPECT_THAT([&] { make_sphere_model(shapes, bad); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("sphere bound 0")));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Distance field
+
+TEST(DistanceField, IsALowerBoundAndFindsTheNearestVoxel) {
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> key(-20, 20);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 150; ++i) occupied.emplace_back(key(rng), key(rng), key(rng) / 2);
+  sort_unique(&occupied);
+  DistanceFieldOptions options;
+  options.max_distance_m = 1.0;
+  const DistanceField field(occupied, kRes, options);
+  std::uniform_real_distribution<double> coord(-3.5, 3.5);
+  double worst_nearest_error = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d p(coord(rng), coord(rng), coord(rng));
+    double truth = INFINITY;
+    for (const VoxelKey& k : occupied) {
+      const Eigen::Vector3d lo = k.cast<double>() * kRes;
+      const Eigen::Vector3d c = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(kRes));
+      truth = std::min(truth, (p - c).norm());
+    }
+    ASSERT_LE(field.lower_bound(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                static_cast<float>(p.z())),
+              truth + 1e-5)
+        << p.transpose();
+    const PointProximity near = field.nearest(p);
+    EXPECT_GE(near.distance_m, truth - 1e-9);
+    EXPECT_NEAR((p - near.nearest_W).norm(), near.distance_m, 1e-9);
+    worst_nearest_error = std::max(worst_nearest_error, near.distance_m - truth);
+  }
+  // The transform picks the nearest voxel by centre; its box is within a voxel of the truth.
+  EXPECT_LE(worst_nearest_error, std::sqrt(3.0) * kRes);
+}
+
+TEST(DistanceField, EmptyAndBadInput) {
+  const DistanceField empty({}, kRes);
+  EXPECT_TRUE(empty.empty());
+  EXPECT_TRUE(empty.sphere_free(0, 0, 0, 100.0f));
+  EXPECT_TRUE(std::isinf(empty.nearest(Eigen::Vector3d::Zero()).distance_m));
+  for (double res : {0.0, -0.1, std::nan("")}) {
+    EXPECT_THAT([&] { DistanceField f({VoxelKey(0, 0, 0)}, res); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+  }
+  DistanceFieldOptions tiny;
+  tiny.max_cells = 1000;
+  EXPECT_THAT(
+      [&] {
+        DistanceField f({VoxelKey(0, 0, 0), VoxelKey(500, 0, 0)}, kRes, tiny);
+      },
+      ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("exceeds the limit")));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hand-made cases: the three backends agree
+
+TEST(Backends, BucketInsideTheTruckWall) {
+  const Scene& scene = shipped("truck_loading");
+  const Backends& b = scene_backends("truck_loading");
+  // The bucket's tip inside the bed's side wall (x = rim.x + 1.15 .. 1.25), below the rim.
+  const Eigen::Vector3d rim = scene.anchor_point("truck.rim_center");
+  TaskPose pose;
+  pose.p = scene.robot.X_WB.inverse() * Eigen::Vector3d(rim.x() + 1.15, rim.y(), rim.z() - 0.3);
+  IkResult ik;
+  for (double psi_deg = 60; psi_deg <= 150 && !ik.ok(); psi_deg += 10) {
+    pose.psi = psi_deg * kDeg;
+    ik = robot().inverse_kinematics(pose);
+  }
+  ASSERT_TRUE(ik.ok()) << ik.message;
+  const CollisionResult exact = b.exact->check(ik.q);
+  ASSERT_FALSE(exact.valid);
+  EXPECT_THAT(exact.reason, HasSubstr("touches truck"));
+  for (const CollisionWorld* w : b.all()) {
+    EXPECT_FALSE(w->is_valid(ik.q)) << w->name();
+    const CollisionResult r = w->check(ik.q);
+    EXPECT_FALSE(r.valid) << w->name();
+    EXPECT_THAT(r.reason, HasSubstr("bucket")) << w->name();
+    EXPECT_EQ(w->clearance(ik.q), 0.0) << w->name();
+  }
+  // The dig allowance is for terrain, not for the truck.
+  ContactAllowance dig;
+  dig.bucket_terrain = true;
+  for (const CollisionWorld* w : b.all()) EXPECT_FALSE(w->is_valid(ik.q, dig)) << w->name();
+  // The initial pose is free everywhere.
+  for (const CollisionWorld* w : b.all()) EXPECT_TRUE(w->is_valid(kRaised)) << w->name();
+}
+
+TEST(Backends, BucketTouchingAPole) {
+  const Eigen::Vector3d tip_W = robot().task_pose(kRaised).p;
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  X_WO.translation() = tip_W + Eigen::Vector3d(0, 0, 1.0);
+  TriangleMesh pole = cylinder_mesh(0.15, 6.0, X_WO);
+  pole.name = "pole";
+  pole.category = "pole";
+  const Backends b(Eigen::Isometry3d::Identity(), flat_ground_with({pole}));
+  for (const CollisionWorld* w : b.all()) {
+    const CollisionResult r = w->check(kRaised);
+    EXPECT_FALSE(r.valid) << w->name();
+    ASSERT_FALSE(r.contacts.empty()) << w->name();
+    EXPECT_FALSE(r.contacts.front().self) << w->name();
+    EXPECT_NE(r.contacts.front().other, "terrain") << w->name();
+  }
+  // Swung away by 60 degrees the pole is far: free everywhere.
+  Eigen::Vector4d away = kRaised;
+  away(0) += 60 * kDeg;
+  for (const CollisionWorld* w : b.all()) EXPECT_TRUE(w->is_valid(away)) << w->name();
+  // The motion through the pole is invalid, the one away from it valid.
+  Eigen::Vector4d other_side = kRaised;
+  other_side(0) -= 60 * kDeg;
+  for (const CollisionWorld* w : b.all()) {
+    EXPECT_FALSE(w->is_motion_valid(away, other_side, 0.01)) << w->name();
+    Eigen::Vector4d further = away;
+    further(0) += 30 * kDeg;
+    EXPECT_TRUE(w->is_motion_valid(away, further, 0.01)) << w->name();
+  }
+}
+
+TEST(Backends, ArmFoldedIntoItself) {
+  const Backends b(Eigen::Isometry3d::Identity(), {});
+  std::mt19937_64 rng(7);
+  int found = 0;
+  for (int i = 0; i < 50000 && found < 5; ++i) {
+    const Eigen::Vector4d q = random_q(rng);
+    const CollisionResult exact = b.exact->check(q);
+    if (exact.valid) continue;
+    // Deeply folded (not grazing) so every backend must see it.
+    bool deep = true;
+    for (double d : {-0.03, 0.03}) {
+      Eigen::Vector4d qq = q;
+      qq(3) += d;
+      qq(2) += d;
+      deep = deep && robot().within_limits(qq) && !b.exact->is_valid(qq);
+    }
+    if (!deep) continue;
+    ++found;
+    for (const CollisionWorld* w : b.all()) {
+      const CollisionResult r = w->check(q);
+      EXPECT_FALSE(r.valid) << w->name() << " q " << q.transpose();
+      ASSERT_FALSE(r.contacts.empty()) << w->name();
+      EXPECT_TRUE(r.contacts.front().self) << w->name() << ": " << r.reason;
+    }
+  }
+  EXPECT_EQ(found, 5);
+  for (const CollisionWorld* w : b.all()) EXPECT_TRUE(w->is_valid(kRaised)) << w->name();
+}
+
+TEST(Backends, DigAllowanceLetsTheBucketIntoTheTerrainOnly) {
+  const Backends& b = flat_backends();
+  TaskPose pose;
+  pose.p = Eigen::Vector3d(7.0, 0.0, -0.4);
+  pose.psi = 95 * kDeg;
+  const IkResult ik = robot().inverse_kinematics(pose);
+  ASSERT_TRUE(ik.ok());
+  ContactAllowance dig;
+  dig.bucket_terrain = true;
+  for (const CollisionWorld* w : b.all()) {
+    const CollisionResult r = w->check(ik.q);
+    EXPECT_FALSE(r.valid) << w->name();
+    ASSERT_FALSE(r.contacts.empty());
+    EXPECT_EQ(r.contacts.front().other, "terrain") << w->name();
+    EXPECT_TRUE(w->is_valid(ik.q, dig)) << w->name() << ": " << w->check(ik.q, dig).reason;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cross-check on random configurations (the 100,000-configuration sweep is
+// bench/micro/collision_crosscheck).
+
+class CrossCheck : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(CrossCheck, FastHasNoFalseNegativesAndOctreeDiffersOnlyNearSurfaces) {
+  const Backends& b = scene_backends(GetParam());
+  std::mt19937_64 rng(derive_seed(2024, "collision_crosscheck/" + GetParam()));
+  int exact_collisions = 0, fast_fp = 0, octree_fp = 0;
+  for (int i = 0; i < 5000; ++i) {
+    const Eigen::Vector4d q = random_q(rng);
+    ContactAllowance allow;
+    allow.bucket_terrain = i % 2 == 1;
+    const bool exact = b.exact->is_valid(q, allow);
+    const bool fast = b.fast->is_valid(q, allow);
+    const bool octree = b.octree->is_valid(q, allow);
+    exact_collisions += !exact;
+    ASSERT_FALSE(fast && !exact) << "fast false negative at q " << q.transpose() << " dig "
+                                 << allow.bucket_terrain;
+    ASSERT_FALSE(octree && !exact) << "octree misses a collision at q " << q.transpose();
+    if (exact && !fast) ++fast_fp;
+    if (exact && !octree) {
+      ++octree_fp;
+      // Voxels cover the surfaces: the octree can only add collisions within a voxel diagonal.
+      EXPECT_LE(b.exact->clearance(q, allow), std::sqrt(3.0) * kRes + 1e-6) << q.transpose();
+    }
+  }
+  const int free = 5000 - exact_collisions;
+  RecordProperty("exact_collisions", exact_collisions);
+  RecordProperty("fast_false_positives", fast_fp);
+  RecordProperty("octree_false_positives", octree_fp);
+  std::cout << GetParam() << ": exact collisions " << exact_collisions << "/5000, fast FP "
+            << fast_fp << "/" << free << ", octree FP " << octree_fp << "/" << free << "\n";
+  EXPECT_GT(exact_collisions, 0);
+  EXPECT_GT(free, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(ShippedScenes, CrossCheck,
+                         ::testing::Values("truck_loading", "trench_digging", "cluttered_site"));
+
+// ---------------------------------------------------------------------------------------------
+// Queries, edges, depth, bad input
+
+TEST(Backends, NearestObstacleAndClearanceOnFlatGround) {
+  const Backends& b = flat_backends();
+  const double exact = b.exact->clearance(kRaised);
+  for (const CollisionWorld* w : {static_cast<const CollisionWorld*>(b.octree.get()),
+                                  static_cast<const CollisionWorld*>(b.fast.get())}) {
+    const PointProximity near = w->nearest_obstacle(Eigen::Vector3d(3.0, 2.0, 2.5));
+    // Flat ground at z = 0 is a voxel boundary: the layer [0, 0.1) touches it too, so the map's
+    // surface is at z = 0.1.
+    EXPECT_NEAR(near.distance_m, 2.4, 1e-6) << w->name();
+    EXPECT_NEAR(near.gradient_W.z(), 1.0, 1e-6) << w->name();
+    EXPECT_EQ(near.object, "terrain") << w->name();
+    const double c = w->clearance(kRaised);
+    EXPECT_GT(c, 0.0) << w->name();
+    EXPECT_LE(c, exact + 1e-6) << w->name();
+  }
+  // The octree's clearance is the exact one to the voxels, within a voxel of the surfaces.
+  EXPECT_NEAR(b.octree->clearance(kRaised), exact, std::sqrt(3.0) * kRes);
+  // The fast lower bound is within its padding (leaf half diagonal + field bound).
+  EXPECT_GT(b.fast->clearance(kRaised), exact - 0.45);
+}
+
+TEST(Backends, FastEdgeCheckMatchesItsPointChecks) {
+  const Backends& b = scene_backends("truck_loading");
+  std::mt19937_64 rng(17);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector4d q0 = random_q(rng), q1 = random_q(rng);
+    const double res = 0.02;
+    const int segments =
+        std::max(1, static_cast<int>(std::ceil((q1 - q0).cwiseAbs().maxCoeff() / res)));
+    bool expected = true;
+    for (int k = 1; k <= segments && expected; ++k) {
+      expected = b.fast->is_valid(q0 + (static_cast<double>(k) / segments) * (q1 - q0));
+    }
+    b.fast->reset_check_count();
+    EXPECT_EQ(b.fast->is_motion_valid(q0, q1, res), expected) << i;
+    EXPECT_GE(b.fast->check_count(), 1u);
+    EXPECT_LE(b.fast->check_count(), static_cast<uint64_t>(segments));
+    if (expected) {
+      EXPECT_EQ(b.fast->check_count(), static_cast<uint64_t>(segments));
+    }
+  }
+}
+
+TEST(Backends, CoarserOctreeDepthIsConservative) {
+  const Scene& scene = shipped("truck_loading");
+  const VoxelMap map = oracle_voxel_map(scene, kRes);
+  const Backends& b = scene_backends("truck_loading");
+  OctreeWorldOptions coarse;
+  coarse.depth = 14;
+  const OctreeWorld world(robot(), scene.robot.X_WB, map, coarse);
+  EXPECT_NEAR(world.query_resolution_m(), 0.4, 1e-12);
+  EXPECT_LT(world.num_voxels(), b.octree->num_voxels());
+  std::mt19937_64 rng(19);
+  int more = 0;
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector4d q = random_q(rng);
+    const bool fine = b.octree->is_valid(q);
+    const bool coarse_ok = world.is_valid(q);
+    EXPECT_FALSE(coarse_ok && !fine) << q.transpose();
+    more += fine && !coarse_ok;
+  }
+  EXPECT_GT(more, 0) << "a 0.4 m map should reject some configurations the 0.1 m map accepts";
+  coarse.depth = 0;
+  EXPECT_THAT([&] { OctreeWorld w(robot(), scene.robot.X_WB, map, coarse); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("depth 0")));
+}
+
+TEST(Backends, BadInput) {
+  const Backends& b = flat_backends();
+  Eigen::Vector4d q = kRaised;
+  q(1) = std::nan("");
+  for (const CollisionWorld* w : b.all()) {
+    EXPECT_FALSE(w->is_valid(q)) << w->name();
+    EXPECT_THAT(w->check(q).reason, HasSubstr("joint 'boom' is not finite")) << w->name();
+    EXPECT_TRUE(std::isnan(w->clearance(q))) << w->name();
+    EXPECT_FALSE(w->is_motion_valid(kRaised, q, 0.01)) << w->name();
+    EXPECT_FALSE(w->is_motion_valid(q, kRaised, 0.01)) << w->name();
+    EXPECT_FALSE(w->is_motion_valid(kRaised, kRaised, -1.0)) << w->name();
+    EXPECT_TRUE(std::isnan(w->nearest_obstacle(Eigen::Vector3d(0, 0, NAN)).distance_m));
+  }
+  // Zero or negative map resolution.
+  for (double res : {0.0, -0.1}) {
+    EXPECT_THAT([&] { oracle_voxel_map(flat_ground_with(), res); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+    VoxelMap map;
+    map.resolution_m = res;
+    map.occupied = {VoxelKey(0, 0, 0)};
+    EXPECT_THAT([&] { FastWorld w(robot(), Eigen::Isometry3d::Identity(), map); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+    EXPECT_THAT([&] { OctreeWorld w(robot(), Eigen::Isometry3d::Identity(), map); },
+                ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+  }
+  // An empty map: only self collision remains.
+  const VoxelMap empty;
+  const FastWorld fast_empty(robot(), Eigen::Isometry3d::Identity(), empty);
+  const OctreeWorld octree_empty(robot(), Eigen::Isometry3d::Identity(), empty);
+  for (const CollisionWorld* w : {static_cast<const CollisionWorld*>(&fast_empty),
+                                  static_cast<const CollisionWorld*>(&octree_empty)}) {
+    EXPECT_TRUE(w->is_valid(kRaised)) << w->name();
+    EXPECT_TRUE(std::isinf(w->nearest_obstacle(Eigen::Vector3d::Zero()).distance_m));
+  }
+  // A map with no free space around the machine: every configuration is invalid, with a reason.
+  VoxelMap full;
+  full.resolution_m = 0.5;
+  for (int x = -30; x < 30; ++x) {
+    for (int y = -30; y < 30; ++y) {
+      for (int z = -2; z < 30; ++z) full.occupied.emplace_back(x, y, z);
+    }
+  }
+  const FastWorld fast_full(robot(), Eigen::Isometry3d::Identity(), full);
+  const OctreeWorld octree_full(robot(), Eigen::Isometry3d::Identity(), full);
+  std::mt19937_64 rng(23);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector4d qr = random_q(rng);
+    for (const CollisionWorld* w : {static_cast<const CollisionWorld*>(&fast_full),
+                                    static_cast<const CollisionWorld*>(&octree_full)}) {
+      const CollisionResult r = w->check(qr);
+      EXPECT_FALSE(r.valid) << w->name();
+      EXPECT_THAT(r.reason, HasSubstr("touches map")) << w->name();
+      EXPECT_EQ(w->clearance(qr), 0.0) << w->name();
+    }
+  }
+  EXPECT_EQ(fast_full.nearest_obstacle(Eigen::Vector3d(1, 1, 1)).distance_m, 0.0);
+  EXPECT_EQ(octree_full.nearest_obstacle(Eigen::Vector3d(1, 1, 1)).distance_m, 0.0);
+}
+
+TEST(VoxelMap, FromAnOctreeAndTerrainLabels) {
+  const VoxelMap oracle = oracle_voxel_map(flat_ground_with(), kRes);
+  ASSERT_FALSE(oracle.occupied.empty());
+  // Round trip through an OctoMap tree (pruned leaves expand back to voxels).
+  octomap::OcTree tree(kRes);
+  fill_octree(oracle.occupied, &tree);
+  const VoxelMap back = voxel_map_from_octree(tree, oracle.terrain);
+  EXPECT_EQ(back.occupied, oracle.occupied);
+  EXPECT_EQ(back.terrain, oracle.terrain);
+  // The tree itself is a backend input and answers like the map.
+  const OctreeWorld from_tree(robot(), Eigen::Isometry3d::Identity(), tree, oracle.terrain);
+  EXPECT_EQ(from_tree.num_voxels(), oracle.occupied.size());
+  EXPECT_TRUE(from_tree.is_valid(kRaised));
+  EXPECT_EQ(oracle.terrain.size(), oracle.occupied.size()) << "only terrain in this map";
+  Terrain terrain;
+  terrain.origin_xy = Eigen::Vector2d(-15, -15);
+  terrain.size_xy = Eigen::Vector2d(30, 30);
+  terrain.resolution_m = 0.5;
+  const std::vector<VoxelKey> labels =
+      terrain_voxels_near_surface(oracle.occupied, kRes, terrain, kRes);
+  // Every voxel of the ground layers (z = 0 is a voxel boundary: both layers touch it) and of
+  // the skirt is within a voxel of, or below, the surface.
+  EXPECT_EQ(labels.size(), oracle.occupied.size());
+  const std::vector<VoxelKey> in_zone = terrain_voxels_near_surface(
+      oracle.occupied, kRes, terrain, kRes,
+      Eigen::AlignedBox3d(Eigen::Vector3d(5, -2, -0.5), Eigen::Vector3d(9, 2, 1)));
+  EXPECT_EQ(in_zone.size(), 2u * 40u * 40u);
+  EXPECT_THAT([&] { terrain_voxels_near_surface(oracle.occupied, kRes, terrain, -1.0); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("band -1")));
+}
+
+}  // namespace
+}  // namespace backhoe
