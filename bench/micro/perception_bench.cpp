@@ -1,0 +1,250 @@
+// Perception micro benchmarks on truck_loading at the initial pose, one core.
+//   perception_bench [--benchmark_filter=...]
+// Sensor simulation (ray casting, rendering) is timed apart: it is not the robot's perception
+// cost. The whole frame (raw scans and images to the updated map) is compared with the baseline,
+// stock OcTree::insertPointCloud of the raw, unfiltered fused cloud at the same resolution; both
+// report their map IoU against the ground truth as counters.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "core/perception/map_accuracy.h"
+#include "core/perception/pipeline.h"
+#include "core/perception/semantics.h"
+#include "core/perception/sensors.h"
+
+namespace backhoe {
+namespace {
+
+struct Setup {
+  Scene scene = load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
+  Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  SensorSimulator sim{scene, robot};
+  Eigen::Vector4d q = scene.robot.initial_q;
+  SensorFrame frame;
+  std::vector<VoxelKey> truth;
+  Eigen::Vector3d camera_W;
+  Setup() {
+    set_stereo_threads(1);
+    frame = sim.simulate(q, 1);
+    truth = ground_truth_voxels(scene, PerceptionSettings{}.map.resolution_m);
+    camera_W = sensor_pose(robot, scene.robot.X_WB, q, scene.sensors.stereo->X_US).translation();
+  }
+  MapAccuracy accuracy(const PerceptionMap& map) const {
+    return evaluate_map(map, truth, camera_W, scene.sensors.stereo->max_range_m, robot,
+                        scene.robot.X_WB, q);
+  }
+};
+const Setup& setup() {
+  static const Setup s;
+  return s;
+}
+
+void add_accuracy(benchmark::State& state, const MapAccuracy& acc, size_t points) {
+  state.counters["iou"] = acc.all.iou();
+  state.counters["iou_near"] = acc.near.iou();
+  state.counters["iou_far"] = acc.far.iou();
+  state.counters["precision"] = acc.all.precision();
+  state.counters["recall"] = acc.all.recall();
+  state.counters["robot_leak"] = static_cast<double>(acc.robot_leak_voxels);
+  state.counters["bt_bytes"] = static_cast<double>(acc.bt_bytes);
+  state.counters["points"] = static_cast<double>(points);
+}
+
+// --- sensor simulation (not perception cost) -------------------------------------------------
+
+void BM_Sim_Lasers(benchmark::State& state) {
+  const Setup& s = setup();
+  std::vector<TriangleMesh> meshes = s.sim.static_meshes();
+  for (TriangleMesh& m : robot_meshes(s.robot, s.scene.robot.X_WB, s.q)) meshes.push_back(m);
+  const RayCaster caster(meshes);
+  size_t rays = 0;
+  for (auto _ : state) {
+    for (const LaserSpec& spec : s.scene.sensors.lasers) {
+      const LaserScan scan =
+          simulate_laser(caster, spec, sensor_pose(s.robot, s.scene.robot.X_WB, s.q, spec.X_US), 1);
+      benchmark::DoNotOptimize(scan.ranges.data());
+      rays += scan.ranges.size();
+    }
+  }
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Sim_Lasers)->Unit(benchmark::kMillisecond);
+
+void BM_Sim_StereoRender(benchmark::State& state) {
+  const Setup& s = setup();
+  std::vector<TriangleMesh> meshes = s.sim.static_meshes();
+  for (TriangleMesh& m : robot_meshes(s.robot, s.scene.robot.X_WB, s.q)) meshes.push_back(m);
+  const RayCaster caster(meshes);
+  const StereoSpec& spec = *s.scene.sensors.stereo;
+  size_t rays = 0;
+  for (auto _ : state) {
+    const StereoPair pair =
+        render_stereo(caster, spec, sensor_pose(s.robot, s.scene.robot.X_WB, s.q, spec.X_US), 1);
+    benchmark::DoNotOptimize(pair.left.pixels.data());
+    rays += 2u * spec.width_px * spec.height_px;
+  }
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Sim_StereoRender)->Unit(benchmark::kMillisecond);
+
+void BM_Sim_BuildRayCaster(benchmark::State& state) {
+  const Setup& s = setup();
+  for (auto _ : state) {
+    std::vector<TriangleMesh> meshes = s.sim.static_meshes();
+    for (TriangleMesh& m : robot_meshes(s.robot, s.scene.robot.X_WB, s.q)) meshes.push_back(m);
+    const RayCaster caster(meshes);
+    benchmark::DoNotOptimize(&caster);
+  }
+}
+BENCHMARK(BM_Sim_BuildRayCaster)->Unit(benchmark::kMillisecond);
+
+// --- perception stages -----------------------------------------------------------------------
+
+void BM_Stage_ShadowFilter(benchmark::State& state) {
+  const Setup& s = setup();
+  for (auto _ : state) {
+    size_t points = 0;
+    for (const LaserScan& scan : s.frame.scans) {
+      LaserScan copy = scan;
+      shadow_filter(copy);
+      points += laser_to_cloud(copy).points_W.size();
+    }
+    benchmark::DoNotOptimize(points);
+  }
+}
+BENCHMARK(BM_Stage_ShadowFilter)->Unit(benchmark::kMillisecond);
+
+void BM_Stage_StereoBM(benchmark::State& state) {
+  const Setup& s = setup();
+  for (auto _ : state) {
+    const DisparityImage d = match_stereo(*s.frame.stereo);
+    benchmark::DoNotOptimize(d.disparity_px.data());
+  }
+}
+BENCHMARK(BM_Stage_StereoBM)->Unit(benchmark::kMillisecond);
+
+void BM_Stage_Reproject(benchmark::State& state) {
+  const Setup& s = setup();
+  const DisparityImage d = match_stereo(*s.frame.stereo);
+  for (auto _ : state) {
+    const SensorCloud c = disparity_to_cloud(d, s.frame.stereo->spec, s.frame.stereo->X_WS);
+    benchmark::DoNotOptimize(c.points_W.data());
+  }
+}
+BENCHMARK(BM_Stage_Reproject)->Unit(benchmark::kMillisecond);
+
+FusedCloud filtered_raw(const Setup& s) {
+  FusedCloud clouds;
+  for (const LaserScan& scan : s.frame.scans) {
+    LaserScan copy = scan;
+    shadow_filter(copy);
+    clouds.push_back(laser_to_cloud(copy));
+  }
+  clouds.push_back(disparity_to_cloud(match_stereo(*s.frame.stereo), s.frame.stereo->spec,
+                                      s.frame.stereo->X_WS));
+  return clouds;
+}
+
+void BM_Stage_VoxelGrid(benchmark::State& state) {
+  const Setup& s = setup();
+  const FusedCloud raw = filtered_raw(s);
+  for (auto _ : state) {
+    const FusedCloud reduced = voxel_grid(raw, PerceptionSettings{}.voxel_leaf_m);
+    benchmark::DoNotOptimize(reduced.data());
+  }
+  state.counters["points_in"] = static_cast<double>(total_points(raw));
+}
+BENCHMARK(BM_Stage_VoxelGrid)->Unit(benchmark::kMillisecond);
+
+void BM_Stage_SelfFilter(benchmark::State& state) {
+  const Setup& s = setup();
+  const FusedCloud reduced = voxel_grid(filtered_raw(s), PerceptionSettings{}.voxel_leaf_m);
+  SelfFilter filter(s.robot, s.scene.robot.X_WB, PerceptionSettings{}.self_padding_m);
+  for (auto _ : state) {
+    FusedCloud copy = reduced;
+    filter.set_state(s.q);
+    benchmark::DoNotOptimize(filter.apply(copy));
+  }
+  state.counters["points_in"] = static_cast<double>(total_points(reduced));
+}
+BENCHMARK(BM_Stage_SelfFilter)->Unit(benchmark::kMillisecond);
+
+void BM_Stage_OctomapInsert(benchmark::State& state) {
+  const Setup& s = setup();
+  FusedCloud reduced = voxel_grid(filtered_raw(s), PerceptionSettings{}.voxel_leaf_m);
+  SelfFilter filter(s.robot, s.scene.robot.X_WB, PerceptionSettings{}.self_padding_m);
+  filter.set_state(s.q);
+  filter.apply(reduced);
+  MapSettings settings;
+  settings.free_space_range_m = static_cast<double>(state.range(0));
+  settings.free_ray_leaf_m = 0.01 * static_cast<double>(state.range(2));
+  size_t sensor = static_cast<size_t>(state.range(1));
+  for (auto _ : state) {
+    PerceptionMap map(settings);
+    for (size_t i = 0; i < reduced.size(); ++i) {
+      if (sensor >= reduced.size() || i == sensor) map.insert(reduced[i]);
+    }
+    benchmark::DoNotOptimize(map.num_leaf_nodes());
+  }
+  state.counters["points_in"] = static_cast<double>(total_points(reduced));
+}
+// Args: free-space range [m] (-1: every ray to its end), sensor index (9: all), free-ray leaf [cm].
+BENCHMARK(BM_Stage_OctomapInsert)
+    ->Unit(benchmark::kMillisecond)
+    ->Args({-1, 9, 0})
+    ->Args({-1, 9, 30})
+    ->Args({12, 9, 20})
+    ->Args({12, 9, 30})
+    ->Args({12, 0, 30})
+    ->Args({12, 2, 30})
+    ->Args({12, 9, 50})
+    ->Args({8, 9, 30});
+
+// --- whole frame and baseline ----------------------------------------------------------------
+
+void BM_WholeFrame(benchmark::State& state) {
+  const Setup& s = setup();
+  std::unique_ptr<PerceptionPipeline> pipeline;
+  size_t points = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    pipeline = std::make_unique<PerceptionPipeline>(s.robot, s.scene.robot.X_WB);
+    state.ResumeTiming();
+    points = total_points(pipeline->process(s.frame).filtered);
+  }
+  add_accuracy(state, s.accuracy(pipeline->map()), points);
+}
+BENCHMARK(BM_WholeFrame)->Unit(benchmark::kMillisecond);
+
+void BM_Baseline_StockInsertPointCloudRaw(benchmark::State& state) {
+  const Setup& s = setup();
+  const FusedCloud raw = raw_fused_cloud(s.frame);
+  std::unique_ptr<PerceptionMap> map;
+  for (auto _ : state) {
+    state.PauseTiming();
+    map = std::make_unique<PerceptionMap>();
+    state.ResumeTiming();
+    for (const SensorCloud& c : raw) map->insert_stock(c);
+  }
+  add_accuracy(state, s.accuracy(*map), total_points(raw));
+}
+BENCHMARK(BM_Baseline_StockInsertPointCloudRaw)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_Semantics(benchmark::State& state) {
+  const Setup& s = setup();
+  PerceptionPipeline pipeline(s.robot, s.scene.robot.X_WB);
+  const FrameResult r = pipeline.process(s.frame);
+  for (auto _ : state) {
+    const SceneSemantics sem = extract_semantics(r.filtered, s.scene);
+    benchmark::DoNotOptimize(sem.piles.data());
+  }
+}
+BENCHMARK(BM_Semantics)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace backhoe
+
+BENCHMARK_MAIN();

@@ -1,0 +1,165 @@
+#include "bench/perceive_command.h"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/perception/map_accuracy.h"
+#include "core/perception/pipeline.h"
+#include "core/perception/semantics.h"
+#include "core/perception/sensors.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+
+namespace backhoe {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+nlohmann::json stats_json(const AccuracyStats& s) {
+  return {{"precision", s.precision()},
+          {"precision_within_one_voxel", s.precision_within_one_voxel()},
+          {"recall", s.recall()},
+          {"iou", s.iou()},
+          {"map_occupied", s.map_occupied},
+          {"truth", s.truth},
+          {"true_positive", s.true_positive}};
+}
+
+}  // namespace
+
+int run_perceive(const PerceiveOptions& o, std::ostream& out) {
+  if (o.frames < 1) {
+    throw std::invalid_argument("--frames " + std::to_string(o.frames) + ": expected >= 1");
+  }
+  if (!std::isfinite(o.sweep_deg)) throw std::invalid_argument("--sweep-deg: expected a number");
+  const Scene scene = load_scene(o.scene_file);
+  const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  std::filesystem::create_directories(o.out_dir);
+  const std::filesystem::path dir(o.out_dir);
+
+  PerceptionSettings settings;
+  settings.map.resolution_m = o.resolution_m;
+  settings.voxel_leaf_m = o.resolution_m;
+  PerceptionPipeline pipeline(robot, scene.robot.X_WB, settings);
+  const SensorSimulator sim(scene, robot);
+  set_stereo_threads(1);
+
+  nlohmann::json summary;
+  summary["scene"] = scene.source_path;
+  summary["seed"] = o.seed;
+  summary["resolution_m"] = o.resolution_m;
+  summary["free_space_range_m"] = settings.map.free_space_range_m;
+  summary["free_ray_leaf_m"] = settings.map.free_ray_leaf_m;
+  std::ostringstream text;
+  FrameResult last;
+  Eigen::Vector4d q = scene.robot.initial_q;
+  for (int f = 0; f < o.frames; ++f) {
+    q = scene.robot.initial_q;
+    if (o.frames > 1) q[0] += o.sweep_deg * M_PI / 180.0 * f / (o.frames - 1);
+    const auto t_sim = std::chrono::steady_clock::now();
+    const SensorFrame frame = sim.simulate(q, o.seed + static_cast<uint64_t>(f));
+    const double sim_s = seconds_since(t_sim);
+    last = pipeline.process(frame);
+    const StageTimes& t = last.times;
+    summary["frames"].push_back({{"q_rad", {q[0], q[1], q[2], q[3]}},
+                                 {"simulation_s", sim_s},
+                                 {"perception_s", t.total_s},
+                                 {"stages_s",
+                                  {{"shadow_filter", t.shadow_s},
+                                   {"stereo_match", t.stereo_match_s},
+                                   {"reproject", t.reproject_s},
+                                   {"fuse", t.fuse_s},
+                                   {"voxel_grid", t.voxel_s},
+                                   {"self_filter", t.self_s},
+                                   {"octomap_insert", t.insert_s}}},
+                                 {"raw_points", total_points(last.raw)},
+                                 {"map_points", total_points(last.filtered)},
+                                 {"shadow_removed", last.shadow_removed},
+                                 {"self_removed", last.self_removed},
+                                 {"warnings", last.warnings}});
+    text << "frame " << f << ": swing " << q[0] * 180.0 / M_PI << " deg, simulation " << sim_s * 1e3
+         << " ms, perception " << t.total_s * 1e3 << " ms (shadow " << t.shadow_s * 1e3
+         << ", stereo " << t.stereo_match_s * 1e3 << ", reproject " << t.reproject_s * 1e3
+         << ", voxel grid " << t.voxel_s * 1e3 << ", self filter " << t.self_s * 1e3 << ", octomap "
+         << t.insert_s * 1e3 << "), points raw " << total_points(last.raw) << " -> map "
+         << total_points(last.filtered) << ", shadow removed " << last.shadow_removed
+         << ", self removed " << last.self_removed << "\n";
+    for (const std::string& w : last.warnings) text << "  warning: " << w << "\n";
+  }
+
+  const std::vector<VoxelKey> truth = ground_truth_voxels(scene, o.resolution_m);
+  Eigen::Vector3d near_center = scene.robot.X_WB.translation();
+  double near_radius = 0.0;
+  if (scene.sensors.stereo) {
+    near_center = sensor_pose(robot, scene.robot.X_WB, q, scene.sensors.stereo->X_US).translation();
+    near_radius = scene.sensors.stereo->max_range_m;
+  }
+  const MapAccuracy acc =
+      evaluate_map(pipeline.map(), truth, near_center, near_radius, robot, scene.robot.X_WB, q);
+  summary["accuracy"] = {{"all", stats_json(acc.all)},
+                         {"near", stats_json(acc.near)},
+                         {"far", stats_json(acc.far)},
+                         {"robot_leak_voxels", acc.robot_leak_voxels},
+                         {"bt_bytes", acc.bt_bytes}};
+  text << "map vs ground truth (" << truth.size() << " voxels, terrain skirt excluded): IoU "
+       << acc.all.iou() << ", precision " << acc.all.precision() << " (within one voxel "
+       << acc.all.precision_within_one_voxel() << "), recall " << acc.all.recall()
+       << "\n  near field (stereo, <= " << near_radius << " m): IoU " << acc.near.iou()
+       << ", precision " << acc.near.precision() << ", recall " << acc.near.recall()
+       << "\n  far field (lasers): IoU " << acc.far.iou() << ", precision " << acc.far.precision()
+       << ", recall " << acc.far.recall() << "\n  robot voxels leaked: " << acc.robot_leak_voxels
+       << ", map.bt " << acc.bt_bytes << " bytes\n";
+
+  const SceneSemantics sem = extract_semantics(last.filtered, scene);
+  nlohmann::json js;
+  js["ground_found"] = sem.ground.has_value();
+  js["ground_height_error_m"] = sem.ground_height_error_m;
+  for (const auto* list : {&sem.piles, &sem.trenches}) {
+    for (const TerrainFeatureEstimate& e : *list) {
+      js[list == &sem.piles ? "piles" : "trenches"].push_back(
+          {{"name", e.name},
+           {"found", e.found},
+           {"points", e.points},
+           {"point_W", {e.point_W.x(), e.point_W.y(), e.point_W.z()}},
+           {"error_m", e.error_m}});
+      text << (list == &sem.piles ? "pile " : "trench ") << e.name << ": "
+           << (e.found ? "found" : "not found") << ", error " << e.error_m << " m\n";
+    }
+  }
+  js["truck"] = {{"found", sem.truck.found},
+                 {"walls", sem.truck.walls.size()},
+                 {"floor_found", sem.truck.floor.has_value()},
+                 {"floor_height_error_m", sem.truck.floor_height_error_m},
+                 {"rim_height_m", sem.truck.rim_height_m},
+                 {"rim_height_error_m", sem.truck.rim_height_error_m},
+                 {"center_error_m", sem.truck.center_error_m}};
+  js["warnings"] = sem.warnings;
+  summary["semantics"] = js;
+  if (scene.truck) {
+    text << "truck: " << (sem.truck.found ? "found" : "not found") << ", " << sem.truck.walls.size()
+         << " wall planes, rim height error " << sem.truck.rim_height_error_m << " m, bed floor "
+         << (sem.truck.floor ? "found" : "not seen") << "\n";
+  }
+  for (const std::string& w : sem.warnings) text << "  warning: " << w << "\n";
+
+  pipeline.map().write_bt((dir / "map.bt").string());
+  save_pcd(last.raw, (dir / "cloud_raw.pcd").string());
+  save_pcd(last.filtered, (dir / "cloud_map.pcd").string());
+  save_ply(last.filtered, (dir / "cloud_map.ply").string());
+  std::ofstream((dir / "summary.json").string()) << summary.dump(2) << "\n";
+  std::ofstream((dir / "summary.txt").string()) << text.str();
+  out << text.str() << "wrote " << (dir / "map.bt").string() << ", cloud_raw.pcd, cloud_map.pcd, "
+      << "cloud_map.ply, summary.json, summary.txt\n";
+  return 0;
+}
+
+}  // namespace backhoe

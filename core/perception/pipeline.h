@@ -1,0 +1,163 @@
+#pragma once
+/// @file
+/// Perception after the sensors (the paper's Fig. 3): fuse the per-sensor clouds in W, reduce
+/// them with a voxel grid (PCL VoxelGrid), remove the robot's own points (self filter at the
+/// current joint state) and insert them into an OctoMap occupancy octree by ray casting from each
+/// sensor's origin, so free, occupied and unknown space are all modelled. The map is the
+/// collision map the planners use, saved as a pruned binary .bt.
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/perception/sensors.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/voxelize.h"
+
+namespace octomap {
+class OcTree;
+}
+
+namespace backhoe {
+
+struct MapSettings {
+  double resolution_m = 0.1;
+  double prob_hit = 0.7;  ///< OctoMap's sensor model (its defaults)
+  double prob_miss = 0.4;
+  double clamp_min = 0.1192;
+  double clamp_max = 0.971;
+  /// Rays clear free space only up to this distance from the sensor (-1: up to every end point);
+  /// end points farther away are still marked occupied. The map serves the arm's collision
+  /// checks, so free space beyond its reach buys nothing but time (see the README's numbers).
+  double free_space_range_m = -1.0;
+  /// Free space is carved by one ray per cube of this size around the ray ends (after the
+  /// free-space range cut; 0: every ray);
+  /// every end point still marks its voxel occupied. Near the sensor the rays of neighbouring
+  /// points cross the same voxels anyway; far away they diverge and each adds its own free voxels,
+  /// which is what dominates the insertion time.
+  double free_ray_leaf_m = 0.0;
+};
+
+enum class Occupancy { kUnknown, kFree, kOccupied };
+
+/// An OctoMap occupancy octree. Throws std::invalid_argument for a resolution that is not
+/// positive and finite or probabilities outside (0, 1).
+class PerceptionMap {
+ public:
+  explicit PerceptionMap(const MapSettings& settings = {});
+  ~PerceptionMap();
+  PerceptionMap(PerceptionMap&&) noexcept;
+  PerceptionMap& operator=(PerceptionMap&&) noexcept;
+
+  /// Inserts one sensor's points by ray casting from its origin (OctoMap's computeRayKeys): the
+  /// end voxels become more occupied, the voxels the rays cross more free, each voxel updated once
+  /// per call (as OctoMap's discretised insertPointCloud). A point beyond the cloud's max range
+  /// only clears space up to it (OctoMap's semantics); free space is cleared up to
+  /// free_space_range_m. Non-finite points are skipped.
+  void insert(const SensorCloud& cloud);
+  /// The baseline: stock OcTree::insertPointCloud of every point, no discretisation.
+  void insert_stock(const SensorCloud& cloud);
+
+  Occupancy state_at(const Eigen::Vector3d& p_W) const;
+  /// Keys (voxel_key convention of core/scene/voxelize.h) of every occupied voxel at the map
+  /// resolution, pruned nodes expanded; sorted.
+  std::vector<VoxelKey> occupied_keys() const;
+  size_t num_leaf_nodes() const;
+  double resolution_m() const;
+  /// The pruned binary (.bt) serialisation of the maximum-likelihood map.
+  std::string to_bt() const;
+  /// Writes to_bt() to `path`; throws std::runtime_error naming the path on failure.
+  void write_bt(const std::string& path) const;
+  /// Reads a .bt file; throws std::runtime_error naming the path if it cannot be read.
+  static PerceptionMap read_bt(const std::string& path);
+  /// The OctoMap tree itself, for consumers that link OctoMap (FCL's OcTree collision backend).
+  const octomap::OcTree& octree() const { return *tree_; }
+
+ private:
+  std::unique_ptr<octomap::OcTree> tree_;
+  double free_space_range_m_ = -1.0;
+  double free_ray_leaf_m_ = 0.0;
+};
+
+/// PCL VoxelGrid on each sensor's cloud (one centroid per occupied leaf of `leaf_m`); origins kept.
+/// Throws std::invalid_argument for a leaf that is not positive and finite.
+FusedCloud voxel_grid(const FusedCloud& cloud, double leaf_m);
+
+/// Removes points inside the robot's collision shapes inflated by `padding_m` at joint state q.
+class SelfFilter {
+ public:
+  /// Throws std::invalid_argument for a negative or non-finite padding.
+  SelfFilter(const Backhoe& robot, const Eigen::Isometry3d& X_WB, double padding_m);
+  /// True when p_W lies within padding of any shape at q (shapes posed by set_state).
+  bool on_robot(const Eigen::Vector3f& p_W) const;
+  void set_state(const Eigen::Vector4d& q);
+  /// Filters in place; returns how many points were removed.
+  size_t apply(FusedCloud& cloud) const;
+
+ private:
+  struct Posed {
+    LinkShape::Type type;
+    Eigen::Isometry3f X_SW;  // world -> shape frame
+    Eigen::Vector3f extent;  // box: half sizes + padding; cylinder: (r + pad, half length + pad)
+    Eigen::Vector3f center_W;
+    float bound_radius;  // bounding sphere for a quick reject
+  };
+  const Backhoe& robot_;
+  Eigen::Isometry3d X_WB_;
+  double padding_m_;
+  std::vector<Posed> shapes_;
+};
+
+struct PerceptionSettings {
+  ShadowFilterSettings shadow;
+  double voxel_leaf_m = 0.1;    ///< VoxelGrid leaf, usually the map resolution
+  double self_padding_m = 0.2;  ///< grows the link shapes for the self filter
+  /// The map: OctoMap's sensor model; free space cleared within 12 m of each sensor (the shipped
+  /// arm reaches about 9 m from the swing axis) by one ray per 0.3 m cube of ray ends.
+  MapSettings map{0.1, 0.7, 0.4, 0.1192, 0.971, 12.0, 0.3};
+};
+
+/// Wall time of each stage of one frame [s] (steady clock).
+struct StageTimes {
+  double shadow_s = 0, stereo_match_s = 0, reproject_s = 0, fuse_s = 0, voxel_s = 0, self_s = 0,
+         insert_s = 0, total_s = 0;
+};
+
+struct FrameResult {
+  FusedCloud raw;       ///< laser points after the shadow filter plus the stereo points, in W
+  FusedCloud filtered;  ///< after the voxel grid and the self filter: what went into the map
+  size_t shadow_removed = 0, self_removed = 0;
+  StageTimes times;
+  std::vector<std::string> warnings;  ///< e.g. a sensor that saw nothing
+};
+
+/// The robot's perception: raw sensor frames in, the updated map out.
+class PerceptionPipeline {
+ public:
+  /// Throws std::invalid_argument for bad settings (zero voxel size, negative padding, ...).
+  PerceptionPipeline(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                     const PerceptionSettings& settings = {});
+  /// Processes one frame: shadow filter, block matching, fusion, voxel grid, self filter at the
+  /// frame's q, map update. A frame in which no sensor returned anything leaves the map as it was
+  /// and says so in the warnings.
+  FrameResult process(const SensorFrame& frame);
+  const PerceptionMap& map() const { return map_; }
+  PerceptionMap& map() { return map_; }
+  const PerceptionSettings& settings() const { return settings_; }
+
+ private:
+  PerceptionSettings settings_;
+  SelfFilter self_filter_;
+  PerceptionMap map_;
+};
+
+/// The clouds of a frame without any filtering (no shadow filter, voxel grid or self filter):
+/// what the baseline inserts.
+FusedCloud raw_fused_cloud(const SensorFrame& frame);
+
+/// Saves the fused points (every sensor) as binary PCD / PLY; throws std::runtime_error naming the
+/// path on failure.
+void save_pcd(const FusedCloud& cloud, const std::string& path);
+void save_ply(const FusedCloud& cloud, const std::string& path);
+
+}  // namespace backhoe

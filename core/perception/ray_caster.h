@@ -1,0 +1,44 @@
+#pragma once
+/// @file
+/// Ray casting of triangle meshes with Embree 3 (the scene's ground-truth meshes and the robot's
+/// posed link shapes), for the simulated lasers and cameras. Embree stays behind this interface.
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/scene/scene_mesh.h"
+
+namespace backhoe {
+
+/// The first surface a ray meets.
+struct RayHit {
+  bool hit = false;
+  float distance_m = 0.0f;                             ///< along the unit direction
+  int mesh = -1;                                       ///< index into the meshes given
+  Eigen::Vector3f normal_W = Eigen::Vector3f::Zero();  ///< unit geometric normal, facing the ray
+};
+
+/// An Embree scene built once from world-frame meshes; cast() is const and thread-safe.
+class RayCaster {
+ public:
+  /// Builds the acceleration structure. Empty meshes are skipped (they can never be hit).
+  explicit RayCaster(const std::vector<TriangleMesh>& meshes);
+  ~RayCaster();
+  RayCaster(const RayCaster&) = delete;
+  RayCaster& operator=(const RayCaster&) = delete;
+
+  /// First hit along origin + t * direction for t in [t_min, t_max]; `direction` must be unit.
+  RayHit cast(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& direction_W, float t_min,
+              float t_max) const;
+  /// Category of mesh `i` as given ("terrain", "truck", "robot", an obstacle category).
+  const std::string& category(int i) const { return categories_[static_cast<size_t>(i)]; }
+  int num_meshes() const { return static_cast<int>(categories_.size()); }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<std::string> categories_;
+};
+
+}  // namespace backhoe

@@ -1,0 +1,165 @@
+#pragma once
+/// @file
+/// Simulated sensors of the rig (scanning lasers and a stereo pair, ray cast against the
+/// ground-truth scene meshes plus the robot's own posed link shapes) and the first, per-sensor
+/// stage of perception: the laser shadow filter and stereo block matching, each giving a cloud of
+/// world-frame points with its sensor origin.
+///
+/// Frames: W world, B robot base, U the upper structure (swing link), S a sensor. A laser's S has
+/// x forward, z up; the stereo S is the left camera in the OpenCV convention (x right, y down,
+/// z forward), the right camera at +baseline along x.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/perception/ray_caster.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+
+namespace backhoe {
+
+/// The robot's collision shapes at joint state q as closed meshes in W, category "robot".
+std::vector<TriangleMesh> robot_meshes(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                                       const Eigen::Vector4d& q);
+/// X_WS = X_WB * X_BU(q) * X_US: the pose of a sensor mounted on the upper structure.
+Eigen::Isometry3d sensor_pose(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                              const Eigen::Vector4d& q, const Eigen::Isometry3d& X_US);
+
+/// Points of one sensor in W, all seen from `origin_W` (the ray-casting origin for the map).
+struct SensorCloud {
+  std::string sensor;
+  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
+  double max_range_m = -1.0;  ///< the sensor's range, for the map's ray casting (-1: unlimited)
+  std::vector<Eigen::Vector3f> points_W;
+};
+/// The clouds of every sensor of one frame, fused in W (each keeps its own origin).
+using FusedCloud = std::vector<SensorCloud>;
+size_t total_points(const FusedCloud& cloud);
+
+// ---------------------------------------------------------------------------------------------
+// Laser
+
+/// One scan of a scanning laser: `beams` rows (vertical angles, ascending) by `steps` columns
+/// (horizontal angles, ascending), ranges [m] row-major (ranges[beam * steps + step]); NaN is
+/// "no return" (nothing within max range) or a return removed by a filter.
+struct LaserScan {
+  LaserSpec spec;
+  Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
+  std::vector<float> ranges;
+  float& at(int beam, int step) { return ranges[static_cast<size_t>(beam) * spec.steps + step]; }
+  float at(int beam, int step) const {
+    return ranges[static_cast<size_t>(beam) * spec.steps + step];
+  }
+  double horizontal_increment_rad() const;
+  double vertical_increment_rad() const;
+  /// Unit beam direction in S (x forward, y left, z up).
+  Eigen::Vector3d direction_S(int beam, int step) const;
+};
+
+struct LaserSimSettings {
+  /// Simulate mixed ("veiling") returns: each beam's footprint spans to the next horizontal step;
+  /// when the two directions hit surfaces more than `mixed_gap_m` apart, the return lies between
+  /// them (a real time-of-flight sensor averages the two echoes), a point on no surface.
+  bool mixed_pixels = true;
+  double mixed_gap_m = 0.3;
+};
+
+/// Casts every beam of `spec` from X_WS. Range noise ~ N(0, spec.range_noise_std_m) from
+/// derive_seed(seed, "laser/<name>"). Throws std::invalid_argument for a spec with no beams or
+/// steps, a negative or non-finite range, min_range >= max_range, or a negative noise, naming the
+/// sensor and the value.
+LaserScan simulate_laser(const RayCaster& caster, const LaserSpec& spec,
+                         const Eigen::Isometry3d& X_WS, uint64_t seed,
+                         const LaserSimSettings& settings = {});
+
+/// ROS laser_filters ScanShadowsFilter, applied to every beam row (the scan direction):
+/// a point i is a shadow start when, for a neighbour j within `window` steps, the angle between
+/// the ray to i and the line from i to j is below min_angle or above max_angle; then every point
+/// within `neighbors` of i that is farther than i is removed (and i itself when
+/// remove_shadow_start_point).
+struct ShadowFilterSettings {
+  double min_angle_rad = 10.0 * 3.14159265358979323846 / 180.0;
+  double max_angle_rad = 170.0 * 3.14159265358979323846 / 180.0;
+  int window = 1;
+  int neighbors = 1;
+  bool remove_shadow_start_point = false;
+};
+/// Sets the removed ranges to NaN; returns how many were removed. Throws std::invalid_argument
+/// for angles outside (0, pi) with min < max, or a negative window / neighbours.
+size_t shadow_filter(LaserScan& scan, const ShadowFilterSettings& settings = {});
+/// The finite ranges of the scan as world points, origin = the sensor origin.
+SensorCloud laser_to_cloud(const LaserScan& scan);
+
+// ---------------------------------------------------------------------------------------------
+// Stereo
+
+/// An 8-bit grey image, row-major.
+struct GreyImage {
+  int width = 0, height = 0;
+  std::vector<uint8_t> pixels;
+  uint8_t at(int u, int v) const { return pixels[static_cast<size_t>(v) * width + u]; }
+};
+
+/// A rectified stereo pair with the left camera pose.
+struct StereoPair {
+  StereoSpec spec;
+  Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();  ///< left camera
+  GreyImage left, right;
+};
+
+/// Checks a stereo spec: positive size, focal length and baseline, num_disparities a positive
+/// multiple of 16, odd block size in [5, 255], positive max range. Throws std::invalid_argument
+/// naming the sensor, the key and the value.
+void validate_stereo_spec(const StereoSpec& spec);
+
+/// Renders both images by ray casting: pinhole with principal point at the image centre, pixel
+/// (u, v) looking along ((u - cx) / f, (v - cy) / f, 1). Surfaces carry a procedural texture fixed
+/// in the world (so both cameras see the same pattern) with Lambertian shading; the sky is a flat
+/// grey. Noise ~ N(0, image_noise_std) per pixel from derive_seed(seed,
+/// "stereo/<name>/left|right").
+StereoPair render_stereo(const RayCaster& caster, const StereoSpec& spec,
+                         const Eigen::Isometry3d& X_WS, uint64_t seed);
+
+/// Disparity [px] per left pixel; negative where block matching found no match.
+struct DisparityImage {
+  int width = 0, height = 0;
+  std::vector<float> disparity_px;
+};
+/// OpenCV StereoBM (Konolige's block matcher) with the spec's disparities and block size.
+/// Uses OpenCV's thread pool (see set_stereo_threads).
+DisparityImage match_stereo(const StereoPair& pair);
+/// Threads of OpenCV's pool for block matching (cv::setNumThreads); 1 for one-core timing.
+void set_stereo_threads(int threads);
+/// Reprojects valid disparities to W (z = f * baseline / d), keeping depths up to max_range.
+SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec& spec,
+                               const Eigen::Isometry3d& X_WS);
+
+// ---------------------------------------------------------------------------------------------
+// The whole rig
+
+/// Raw sensor data of one frame, as the robot's drivers would deliver it.
+struct SensorFrame {
+  Eigen::Vector4d q = Eigen::Vector4d::Zero();  ///< joint state when the frame was taken
+  std::vector<LaserScan> scans;
+  std::optional<StereoPair> stereo;
+};
+
+/// Simulates the scene's rig: the static scene meshes are built once, the robot's own shapes are
+/// added at each frame's q (so the sensors see the arm, which the self filter must remove).
+class SensorSimulator {
+ public:
+  SensorSimulator(const Scene& scene, const Backhoe& robot, LaserSimSettings laser = {});
+  /// One frame at joint state q. Noise streams derive from `seed` and the sensor names.
+  SensorFrame simulate(const Eigen::Vector4d& q, uint64_t seed) const;
+  const std::vector<TriangleMesh>& static_meshes() const { return static_meshes_; }
+
+ private:
+  const Scene& scene_;
+  const Backhoe& robot_;
+  LaserSimSettings laser_;
+  std::vector<TriangleMesh> static_meshes_;
+};
+
+}  // namespace backhoe

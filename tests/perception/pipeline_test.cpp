@@ -1,0 +1,159 @@
+// Voxel grid, self filter, OctoMap map building and .bt io, bad input.
+#include "core/perception/pipeline.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include "core/scene/scene.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+const Backhoe& robot() {
+  static const Backhoe r = Backhoe::from_urdf_file(
+      load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml").robot.urdf_path);
+  return r;
+}
+
+// Points sampled uniformly on every triangle of the robot's posed shapes, at random joint states
+// inside the limits: the self filter (with its default padding, and with none) removes them all.
+TEST(SelfFilter, RemovesEveryPointSampledOnTheRobotSurface) {
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  X_WB.translation() = Eigen::Vector3d(1.0, -2.0, 0.5);
+  for (double padding : {0.0, PerceptionSettings{}.self_padding_m}) {
+    SelfFilter filter(robot(), X_WB, padding);
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::Vector4d q;
+      for (int j = 0; j < kNumJoints; ++j) {
+        const JointLimits& l = robot().limits()[static_cast<size_t>(j)];
+        q[j] = l.lower_rad + unit(rng) * (l.upper_rad - l.lower_rad);
+      }
+      SensorCloud cloud;
+      for (const TriangleMesh& mesh : robot_meshes(robot(), X_WB, q)) {
+        for (const Eigen::Vector3i& t : mesh.triangles) {
+          double a = unit(rng), b = unit(rng);
+          if (a + b > 1.0) {
+            a = 1.0 - a;
+            b = 1.0 - b;
+          }
+          const Eigen::Vector3d p = mesh.vertices[t[0]] +
+                                    a * (mesh.vertices[t[1]] - mesh.vertices[t[0]]) +
+                                    b * (mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+          cloud.points_W.push_back(p.cast<float>());
+        }
+      }
+      const size_t n = cloud.points_W.size();
+      ASSERT_GT(n, 100u);
+      cloud.points_W.push_back(Eigen::Vector3f(30.0f, 30.0f, 0.0f));  // far from the robot
+      FusedCloud fused{cloud};
+      filter.set_state(q);
+      EXPECT_EQ(filter.apply(fused), n) << "padding " << padding << " q " << q.transpose();
+      ASSERT_EQ(fused[0].points_W.size(), 1u);
+    }
+  }
+  EXPECT_THAT([&] { SelfFilter(robot(), X_WB, -0.1); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("padding = -0.1")));
+}
+
+SensorCloud wall_cloud(double x, const Eigen::Vector3d& origin, double max_range) {
+  SensorCloud c;
+  c.sensor = "test";
+  c.origin_W = origin;
+  c.max_range_m = max_range;
+  for (double y = -2.0; y <= 2.0; y += 0.05) {
+    for (double z = -1.0; z <= 1.0; z += 0.05) {
+      c.points_W.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+    }
+  }
+  return c;
+}
+
+TEST(PerceptionMap, ModelsFreeOccupiedAndUnknownAndClearsWhatMoved) {
+  PerceptionMap map;
+  // An object (the bucket) 3 m away, seen for two frames...
+  for (int i = 0; i < 2; ++i) map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));
+  EXPECT_EQ(map.state_at({3.02, 0.0, 0.0}), Occupancy::kOccupied);
+  EXPECT_EQ(map.state_at({1.5, 0.0, 0.0}), Occupancy::kFree);
+  EXPECT_EQ(map.state_at({5.0, 0.0, 0.0}), Occupancy::kUnknown);  // behind it
+  EXPECT_EQ(map.state_at({0.0, 10.0, 0.0}), Occupancy::kUnknown);
+  // ...then moves away: the rays now reach a wall at 6 m and clear where it was (two hits at
+  // log-odds +0.85 take five misses at -0.41 to undo: OctoMap's default sensor model).
+  for (int i = 0; i < 6; ++i) map.insert(wall_cloud(6.0, Eigen::Vector3d::Zero(), 20.0));
+  EXPECT_EQ(map.state_at({3.02, 0.0, 0.0}), Occupancy::kFree);
+  EXPECT_EQ(map.state_at({6.02, 0.0, 0.0}), Occupancy::kOccupied);
+}
+
+TEST(PerceptionMap, BtRoundTripPreservesTheMap) {
+  PerceptionMap map;
+  map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));
+  map.insert(wall_cloud(-4.0, Eigen::Vector3d(0.5, 0.0, 0.0), 20.0));
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "perception_test_roundtrip.bt").string();
+  map.write_bt(path);
+  const PerceptionMap back = PerceptionMap::read_bt(path);
+  EXPECT_DOUBLE_EQ(back.resolution_m(), map.resolution_m());
+  EXPECT_EQ(back.occupied_keys(), map.occupied_keys());
+  EXPECT_GT(map.occupied_keys().size(), 1000u);
+  EXPECT_EQ(back.to_bt(), map.to_bt());
+  for (double x = -5.0; x <= 5.0; x += 0.37) {
+    EXPECT_EQ(back.state_at({x, 0.1, 0.1}), map.state_at({x, 0.1, 0.1})) << x;
+  }
+  // Mutate: the maps must now differ.
+  PerceptionMap changed = PerceptionMap::read_bt(path);
+  changed.insert(wall_cloud(8.0, Eigen::Vector3d::Zero(), 20.0));
+  EXPECT_NE(changed.occupied_keys(), map.occupied_keys());
+  std::remove(path.c_str());
+  EXPECT_THAT([] { PerceptionMap::read_bt("/nonexistent/map.bt"); },
+              testing::ThrowsMessage<std::runtime_error>(HasSubstr("/nonexistent/map.bt")));
+}
+
+TEST(VoxelGrid, KeepsOnePointPerLeafAndTheOrigins) {
+  SensorCloud c = wall_cloud(3.0, Eigen::Vector3d(1.0, 2.0, 3.0), 20.0);
+  c.points_W.emplace_back(std::nanf(""), 0.0f, 0.0f);
+  const FusedCloud reduced = voxel_grid({c}, 0.1);
+  ASSERT_EQ(reduced.size(), 1u);
+  EXPECT_EQ(reduced[0].origin_W, c.origin_W);
+  // 4 m x 2 m at 5 cm spacing onto 0.1 m leaves: 40 x 20 (+ boundary rows).
+  EXPECT_GE(reduced[0].points_W.size(), 800u);
+  EXPECT_LE(reduced[0].points_W.size(), 41u * 21u);
+  EXPECT_THAT([&] { voxel_grid({c}, 0.0); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("voxel grid leaf = 0")));
+}
+
+TEST(Pipeline, EmptyOrAllNanInputGivesAnEmptyMapWithAWarning) {
+  PerceptionPipeline pipeline(robot(), Eigen::Isometry3d::Identity());
+  SensorFrame frame;
+  FrameResult r = pipeline.process(frame);
+  EXPECT_THAT(r.warnings, testing::Contains(HasSubstr("no sensor returned any point")));
+  LaserScan scan;
+  scan.spec.name = "blind";
+  scan.spec.beams = 2;
+  scan.spec.steps = 3;
+  scan.spec.max_range_m = 10.0;
+  scan.ranges.assign(6, std::nanf(""));
+  frame.scans.push_back(scan);
+  r = pipeline.process(frame);
+  EXPECT_THAT(r.warnings, testing::Contains(HasSubstr("sensor 'blind' returned no points")));
+  EXPECT_EQ(pipeline.map().num_leaf_nodes(), 0u);
+  EXPECT_TRUE(pipeline.map().occupied_keys().empty());
+
+  PerceptionSettings bad;
+  bad.voxel_leaf_m = 0.0;
+  EXPECT_THAT([&] { PerceptionPipeline(robot(), Eigen::Isometry3d::Identity(), bad); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("voxel grid leaf = 0")));
+  bad = {};
+  bad.map.resolution_m = -0.1;
+  EXPECT_THAT([&] { PerceptionPipeline(robot(), Eigen::Isometry3d::Identity(), bad); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("map resolution = -0.1")));
+}
+
+}  // namespace
+}  // namespace backhoe

@@ -1,0 +1,182 @@
+// Laser simulation and shadow filter, stereo rendering and block matching.
+#include "core/perception/sensors.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+LaserSpec line_laser(int steps, double fov_rad) {
+  LaserSpec spec;
+  spec.name = "line";
+  spec.beams = 1;
+  spec.steps = steps;
+  spec.horizontal_min_rad = -0.5 * fov_rad;
+  spec.horizontal_max_rad = 0.5 * fov_rad;
+  spec.min_range_m = 0.1;
+  spec.max_range_m = 40.0;
+  return spec;
+}
+
+// A 2D scan with a near wall, a far wall and hand-injected veiling points between them at the
+// depth edge: the filter removes the veils, keeps every point of the near surface (the real edge)
+// and of the far one beyond `neighbors` of the edge.
+TEST(ShadowFilter, RemovesInjectedVeilingPointsAndKeepsRealEdges) {
+  LaserScan scan;
+  scan.spec = line_laser(200, 1.0);
+  scan.ranges.assign(200, kNaN);
+  for (int s = 0; s < 200; ++s) {
+    if (s < 100) scan.ranges[s] = 5.0f;
+    if (s >= 105) scan.ranges[s] = 10.0f;
+  }
+  for (int s = 100; s < 105; ++s) scan.ranges[s] = 5.0f + (s - 99) * (5.0f / 6.0f);
+  const ShadowFilterSettings settings;  // 10 / 170 deg, window 1, neighbours 1
+  const size_t removed = shadow_filter(scan, settings);
+  for (int s = 100; s < 105; ++s) EXPECT_TRUE(std::isnan(scan.ranges[s])) << "veil at " << s;
+  for (int s = 0; s < 100; ++s) EXPECT_FLOAT_EQ(scan.ranges[s], 5.0f) << "near surface " << s;
+  for (int s = 105 + settings.neighbors; s < 200; ++s) {
+    EXPECT_FLOAT_EQ(scan.ranges[s], 10.0f) << "far surface " << s;
+  }
+  EXPECT_LE(removed, 5u + settings.neighbors);
+}
+
+TEST(ShadowFilter, KeepsAWallSeenObliquely) {
+  // A flat wall at 60 deg incidence: no depth edge, nothing to remove.
+  LaserScan scan;
+  scan.spec = line_laser(181, 1.0);
+  for (int s = 0; s < 181; ++s) {
+    const double h = -0.5 + s * (1.0 / 180.0);
+    // Line x cos(a) + y sin(a) = 6 with a = 0.5 rad: range = 6 / cos(h - a).
+    scan.ranges.push_back(static_cast<float>(6.0 / std::cos(h - 0.5)));
+  }
+  EXPECT_EQ(shadow_filter(scan), 0u);
+}
+
+TEST(ShadowFilter, RejectsBadSettings) {
+  LaserScan scan;
+  scan.spec = line_laser(10, 1.0);
+  scan.ranges.assign(10, 1.0f);
+  ShadowFilterSettings s;
+  s.min_angle_rad = 0.0;
+  EXPECT_THAT([&] { shadow_filter(scan, s); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("angles")));
+  s = {};
+  s.window = -1;
+  EXPECT_THROW(shadow_filter(scan, s), std::invalid_argument);
+}
+
+// A real laser against a box in front of a wall: the simulator's mixed returns at the box's
+// edges lie between the surfaces, and the filter removes all of them.
+TEST(LaserSim, VeilingPointsAtDepthEdgesAreRemovedByTheShadowFilter) {
+  Eigen::Isometry3d X_box = Eigen::Isometry3d::Identity();
+  X_box.translation() = Eigen::Vector3d(4.5, 0.0, 0.0);
+  Eigen::Isometry3d X_wall = Eigen::Isometry3d::Identity();
+  X_wall.translation() = Eigen::Vector3d(10.05, 0.0, 0.0);
+  const RayCaster caster({box_mesh(Eigen::Vector3d(1.0, 1.0, 1.0), X_box),
+                          box_mesh(Eigen::Vector3d(0.1, 30.0, 30.0), X_wall)});
+  LaserSpec spec = line_laser(360, 1.2);
+  spec.beams = 5;
+  spec.vertical_min_rad = -0.05;
+  spec.vertical_max_rad = 0.05;
+  spec.range_noise_std_m = 0.01;
+  LaserScan scan = simulate_laser(caster, spec, Eigen::Isometry3d::Identity(), 7);
+  auto count_between = [](const LaserScan& s) {
+    int n = 0;
+    for (int b = 0; b < s.spec.beams; ++b) {
+      for (int k = 0; k < s.spec.steps; ++k) {
+        const float r = s.at(b, k);
+        if (std::isnan(r)) continue;
+        const double x = r * s.direction_S(b, k).x();
+        if (x > 4.1 && x < 9.9) ++n;
+      }
+    }
+    return n;
+  };
+  const int veils_before = count_between(scan);
+  EXPECT_GE(veils_before, 2 * spec.beams);  // both edges of the box, every beam
+  const size_t valid_before = laser_to_cloud(scan).points_W.size();
+  shadow_filter(scan);
+  EXPECT_EQ(count_between(scan), 0);
+  // Only the veils and a few points per edge and beam go (ScanShadowsFilter also drops the
+  // first far point next to a veil: `neighbors` = 1).
+  EXPECT_GE(laser_to_cloud(scan).points_W.size() + 8 * spec.beams, valid_before);
+}
+
+TEST(LaserSim, RejectsNegativeRangesAndEmptyScans) {
+  const RayCaster caster({});
+  LaserSpec spec = line_laser(10, 1.0);
+  spec.max_range_m = -5.0;
+  EXPECT_THAT([&] { simulate_laser(caster, spec, Eigen::Isometry3d::Identity(), 1); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("max_range = -5")));
+  spec = line_laser(0, 1.0);
+  EXPECT_THAT([&] { simulate_laser(caster, spec, Eigen::Isometry3d::Identity(), 1); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("steps")));
+  // A laser that sees nothing gives an all-NaN scan and an empty cloud, not a crash.
+  const LaserScan empty =
+      simulate_laser(caster, line_laser(10, 1.0), Eigen::Isometry3d::Identity(), 1);
+  EXPECT_TRUE(
+      std::all_of(empty.ranges.begin(), empty.ranges.end(), [](float r) { return std::isnan(r); }));
+  EXPECT_TRUE(laser_to_cloud(empty).points_W.empty());
+}
+
+StereoSpec small_stereo() {
+  StereoSpec spec;
+  spec.name = "cam";
+  spec.width_px = 320;
+  spec.height_px = 240;
+  spec.focal_px = 250.0;
+  spec.baseline_m = 0.2;
+  spec.image_noise_std = 2.0;
+  spec.num_disparities = 64;
+  spec.block_size = 11;
+  spec.max_range_m = 15.0;
+  return spec;
+}
+
+// A textured plane 5 m in front of the camera (OpenCV frame: z forward): disparity
+// f * b / z = 10 px; one sixteenth of a pixel is 3 cm of depth there. Stated tolerance: median
+// depth error under 5 cm, 95 % of the points within 15 cm, half of the image matched.
+TEST(Stereo, BlockMatchingRecoversTheDepthOfATexturedPlane) {
+  Eigen::Isometry3d X_plane = Eigen::Isometry3d::Identity();
+  X_plane.translation() = Eigen::Vector3d(0.0, 0.0, 5.05);
+  TriangleMesh plane = box_mesh(Eigen::Vector3d(30.0, 30.0, 0.1), X_plane);
+  plane.category = "terrain";
+  const RayCaster caster({plane});
+  const StereoSpec spec = small_stereo();
+  const StereoPair pair = render_stereo(caster, spec, Eigen::Isometry3d::Identity(), 3);
+  const DisparityImage disparity = match_stereo(pair);
+  const SensorCloud cloud = disparity_to_cloud(disparity, spec, Eigen::Isometry3d::Identity());
+  ASSERT_GE(cloud.points_W.size(), static_cast<size_t>(spec.width_px * spec.height_px / 2));
+  std::vector<double> err;
+  for (const Eigen::Vector3f& p : cloud.points_W) err.push_back(std::abs(p.z() - 5.0));
+  std::sort(err.begin(), err.end());
+  EXPECT_LT(err[err.size() / 2], 0.05);
+  EXPECT_LT(err[err.size() * 95 / 100], 0.15);
+}
+
+TEST(Stereo, RejectsAZeroBaselineAndBadMatcherSettings) {
+  const RayCaster caster({});
+  StereoSpec spec = small_stereo();
+  spec.baseline_m = 0.0;
+  EXPECT_THAT([&] { render_stereo(caster, spec, Eigen::Isometry3d::Identity(), 1); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("baseline = 0")));
+  spec = small_stereo();
+  spec.num_disparities = 50;
+  EXPECT_THAT([&] { validate_stereo_spec(spec); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("num_disparities")));
+  // A camera that sees only sky matches nothing: an empty cloud.
+  const StereoPair sky = render_stereo(caster, small_stereo(), Eigen::Isometry3d::Identity(), 1);
+  EXPECT_TRUE(disparity_to_cloud(match_stereo(sky), sky.spec, sky.X_WS).points_W.empty());
+}
+
+}  // namespace
+}  // namespace backhoe
