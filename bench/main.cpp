@@ -3,6 +3,8 @@
 //   backhoe-bench scene check FILE        validate a scene (and its robot, goals and start)
 //   backhoe-bench planners                list planners and their parameters
 //   backhoe-bench run --scene F --planner P --seed N --out DIR   plan every phase, write results
+//   backhoe-bench demo generate [--scene F] [--out DIR] [--seed N]   DMP demonstrations
+//   backhoe-bench perceive --scene F --out DIR [--frames N --sweep-deg D]   sensors -> .bt map
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -13,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/demo_command.h"
+#include "bench/perceive_command.h"
 #include "bench/run_trial.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/robot/backhoe.h"
@@ -149,6 +153,23 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   run->add_option("--param", params, "Planner parameter NAME=VALUE (repeatable)");
 
+  DemoGenerateOptions demo_options;
+  auto* demo = app.add_subcommand("demo", "Demonstrations for the DMP skills");
+  demo->require_subcommand(1);
+  auto* demo_generate = add_demo_generate_command(demo, &demo_options);
+
+  PerceiveOptions perceive_options;
+  auto* perceive = app.add_subcommand(
+      "perceive", "Run the sensor rig and perception; write the .bt map, clouds and a summary");
+  perceive->add_option("--scene", perceive_options.scene_file, "Scene YAML file")->required();
+  perceive->add_option("--out", perceive_options.out_dir, "Output folder (created if missing)")
+      ->required();
+  perceive->add_option("--seed", perceive_options.seed, "Trial seed for the sensor noise");
+  perceive->add_option("--frames", perceive_options.frames, "Frames along the swing sweep");
+  perceive->add_option("--sweep-deg", perceive_options.sweep_deg,
+                       "Swing swept from the initial pose over the frames [deg]");
+  perceive->add_option("--resolution", perceive_options.resolution_m, "Map resolution [m]");
+
   // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
   // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
 
@@ -166,6 +187,8 @@ int main(int argc, char** argv) {
     if (scenes->parsed()) return cmd_scenes(scenes_dir);
     if (check->parsed()) return cmd_scene_check(check_file);
     if (planners->parsed()) return cmd_planners();
+    if (demo_generate->parsed()) return cmd_demo_generate(demo_options, scenes_dir);
+    if (perceive->parsed()) return run_perceive(perceive_options, std::cout);
     if (run->parsed()) {
       for (const std::string& p : params) {
         const auto eq = p.find('=');

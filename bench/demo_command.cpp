@@ -1,0 +1,61 @@
+#include "bench/demo_command.h"
+
+#include <filesystem>
+#include <iostream>
+
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+#include "planners/dmp/demonstration.h"
+
+namespace backhoe {
+
+namespace fs = std::filesystem;
+
+CLI::App* add_demo_generate_command(CLI::App* demo, DemoGenerateOptions* options) {
+  auto* generate = demo->add_subcommand(
+      "generate",
+      "Write operator-like demonstrations (minimum-jerk through the scene's via points, seeded "
+      "timing variability and tremor) of every task phase as joint logs");
+  generate->add_option("--scene", options->scene_files,
+                       "Scene YAML file (repeatable; default: truck_loading, trench_digging)");
+  generate->add_option("--out", options->out_dir, "Output folder (default: <scenes>/demos)");
+  generate->add_option("--seed", options->seed, "Seed of every random draw");
+  generate->add_option("--count", options->count, "Demonstrations per phase")
+      ->check(CLI::Range(1, 100));
+  generate->add_option("--dt", options->sample_dt_s, "Logging period [s]")
+      ->check(CLI::Range(1e-3, 0.1));
+  generate->add_flag("--no-shake", options->no_shake, "Dumps without the final shake");
+  return generate;
+}
+
+int cmd_demo_generate(const DemoGenerateOptions& options, const std::string& scenes_dir) {
+  std::vector<std::string> files = options.scene_files;
+  if (files.empty()) {
+    files = {scenes_dir + "/truck_loading.yaml", scenes_dir + "/trench_digging.yaml"};
+  }
+  const std::string out_dir = options.out_dir.empty() ? scenes_dir + "/demos" : options.out_dir;
+  fs::create_directories(out_dir);
+  DemoGeneratorOptions gen;
+  gen.count = options.count;
+  gen.seed = options.seed;
+  gen.sample_dt_s = options.sample_dt_s;
+  gen.dump_shake = !options.no_shake;
+  int written = 0;
+  for (const std::string& file : files) {
+    const Scene scene = load_scene(file);
+    const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+    for (const TaskSpec& task : scene.tasks) {
+      for (const Demonstration& demo : generate_demonstrations(scene, robot, task.name, gen)) {
+        const fs::path path = fs::path(out_dir) / demo.file;
+        write_joint_log(path.string(), demo);
+        std::cout << path.string() << ": " << demo.joints.size() << " samples, "
+                  << demo.joints.duration() << " s\n";
+        ++written;
+      }
+    }
+  }
+  std::cout << written << " demonstrations written to " << out_dir << "\n";
+  return 0;
+}
+
+}  // namespace backhoe

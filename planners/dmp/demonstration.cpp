@@ -1,0 +1,352 @@
+#include "planners/dmp/demonstration.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <random>
+#include <sstream>
+
+#include "core/scene/seed.h"
+#include "planners/task_sequencer.h"
+
+namespace backhoe {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) out.push_back(trim(cell));
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+bool parse_double(const std::string& s, double* value) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  *value = std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size() && errno == 0;
+}
+
+const char* kColumns[] = {"t", "swing", "boom", "stick", "bucket"};
+
+}  // namespace
+
+Demonstration read_joint_log(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DemonstrationError(path + ": cannot open");
+  Demonstration demo;
+  demo.file = path;
+  std::vector<double> ts;
+  std::vector<Eigen::Vector4d> qs;
+  std::string line;
+  int line_no = 0, row = 0;
+  bool header_seen = false;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string t = trim(line);
+    if (t.empty()) continue;
+    if (t[0] == '#') {
+      const auto colon = t.find(':');
+      if (colon != std::string::npos) {
+        demo.meta[trim(t.substr(1, colon - 1))] = trim(t.substr(colon + 1));
+      }
+      continue;
+    }
+    const std::vector<std::string> cells = split(t);
+    const std::string where = path + ": line " + std::to_string(line_no);
+    double first = 0.0;
+    if (!header_seen && row == 0 && !cells.empty() && !parse_double(cells[0], &first)) {
+      header_seen = true;  // a header row: t,swing,boom,stick,bucket
+      if (cells.size() != 5) {
+        throw DemonstrationError(where + " (header): " + std::to_string(cells.size()) +
+                                 " columns, expected 5 (t,swing,boom,stick,bucket)");
+      }
+      continue;
+    }
+    ++row;
+    const std::string where_row = where + " (row " + std::to_string(row) + ")";
+    if (cells.size() != 5) {
+      throw DemonstrationError(where_row + ": " + std::to_string(cells.size()) +
+                               " columns, expected 5 (t,swing,boom,stick,bucket)");
+    }
+    double v[5];
+    for (int c = 0; c < 5; ++c) {
+      if (!parse_double(cells[c], &v[c])) {
+        throw DemonstrationError(where_row + ": column '" + kColumns[c] + "': '" + cells[c] +
+                                 "' is not a number");
+      }
+      if (!std::isfinite(v[c])) {
+        throw DemonstrationError(where_row + ": column '" + kColumns[c] + "': '" + cells[c] +
+                                 "' is not finite (NaN or infinite)");
+      }
+    }
+    if (!ts.empty() && !(v[0] > ts.back())) {
+      std::ostringstream os;
+      os << std::setprecision(10) << where_row << ": time " << v[0]
+         << " s does not increase (previous row " << ts.back() << " s)";
+      throw DemonstrationError(os.str());
+    }
+    ts.push_back(v[0]);
+    qs.emplace_back(v[1], v[2], v[3], v[4]);
+  }
+  if (static_cast<int>(ts.size()) < kMinDemonstrationSamples) {
+    throw DemonstrationError(path + ": " + std::to_string(ts.size()) +
+                             " samples, expected at least " +
+                             std::to_string(kMinDemonstrationSamples));
+  }
+  const auto n = static_cast<Eigen::Index>(ts.size());
+  Eigen::VectorXd times(n);
+  Eigen::MatrixXd positions(n, kNumJoints);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    times(i) = ts[static_cast<size_t>(i)];
+    positions.row(i) = qs[static_cast<size_t>(i)].transpose();
+  }
+  demo.joints = Trajectory::from_positions(std::move(times), std::move(positions));
+  // Skill and task from the header, else from the file name <task>_<skill>_<n>.csv.
+  const std::string stem = fs::path(path).stem().string();
+  if (demo.meta.count("skill")) {
+    demo.skill = demo.meta["skill"];
+  } else {
+    const auto last = stem.rfind('_');
+    const auto prev = last == std::string::npos ? std::string::npos : stem.rfind('_', last - 1);
+    if (prev != std::string::npos) demo.skill = stem.substr(prev + 1, last - prev - 1);
+  }
+  if (demo.meta.count("task")) demo.task = demo.meta["task"];
+  static const std::vector<std::string> kinds = {"dig", "carry", "dump", "return"};
+  if (std::find(kinds.begin(), kinds.end(), demo.skill) == kinds.end()) {
+    throw DemonstrationError(path + ": skill '" + demo.skill +
+                             "': expected dig, carry, dump or return (a '# skill:' line or a "
+                             "file name <task>_<skill>_<n>.csv)");
+  }
+  return demo;
+}
+
+void write_joint_log(const std::string& path, const Demonstration& demo) {
+  std::ofstream out(path);
+  if (!out) throw DemonstrationError(path + ": cannot write");
+  out << "# backhoe-bench joint log (format 1): time [s], joint angles [rad]\n";
+  for (const auto& [k, v] : demo.meta) out << "# " << k << ": " << v << "\n";
+  out << "t,swing,boom,stick,bucket\n" << std::setprecision(10);
+  for (int i = 0; i < demo.joints.size(); ++i) {
+    out << demo.joints.ts()(i);
+    for (int j = 0; j < kNumJoints; ++j) out << "," << demo.joints.ys()(i, j);
+    out << "\n";
+  }
+  if (!out) throw DemonstrationError(path + ": write failed");
+}
+
+std::vector<Demonstration> load_demonstrations(const std::string& dir) {
+  std::error_code ec;
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    if (entry.path().extension() == ".csv") files.push_back(entry.path());
+  }
+  if (ec) throw DemonstrationError(dir + ": cannot list demonstrations: " + ec.message());
+  std::sort(files.begin(), files.end());
+  std::vector<Demonstration> demos;
+  for (const fs::path& f : files) demos.push_back(read_joint_log(f.string()));
+  return demos;
+}
+
+Eigen::Vector4d to_task_coordinates(const Backhoe& robot, const std::string& space,
+                                    const TaskPose& pose) {
+  if (space == "cartesian") return Eigen::Vector4d(pose.p.x(), pose.p.y(), pose.p.z(), pose.psi);
+  const Eigen::Vector3d d = pose.p - robot.swing_axis_point();
+  return Eigen::Vector4d(std::hypot(d.x(), d.y()), std::atan2(d.y(), d.x()), pose.p.z(), pose.psi);
+}
+
+TaskPose from_task_coordinates(const Backhoe& robot, const std::string& space,
+                               const Eigen::Vector4d& y) {
+  TaskPose pose;
+  if (space == "cartesian") {
+    pose.p = y.head<3>();
+  } else {
+    const Eigen::Vector3d& c = robot.swing_axis_point();
+    pose.p = Eigen::Vector3d(c.x() + y(0) * std::cos(y(1)), c.y() + y(0) * std::sin(y(1)), y(2));
+  }
+  pose.psi = y(3);
+  return pose;
+}
+
+std::vector<std::string> task_coordinate_names(const std::string& space) {
+  if (space == "cartesian") return {"x", "y", "z", "psi"};
+  return {"r", "theta", "z", "psi"};
+}
+
+std::vector<std::string> task_coordinate_units(const std::string& space) {
+  if (space == "cartesian") return {"m", "m", "m", "rad"};
+  return {"m", "rad", "m", "rad"};
+}
+
+Trajectory joints_to_task(const Backhoe& robot, const std::string& space,
+                          const Trajectory& joints) {
+  const int n = joints.size();
+  Eigen::MatrixXd ys(n, 4);
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector4d y =
+        to_task_coordinates(robot, space, robot.task_pose(joints.ys().row(i).transpose()));
+    if (i > 0) {
+      for (int k : {1, 3}) {
+        if (space == "cartesian" && k == 1) continue;
+        y(k) = ys(i - 1, k) + wrap_angle(y(k) - ys(i - 1, k));
+      }
+    }
+    ys.row(i) = y.transpose();
+  }
+  return Trajectory::from_positions(joints.ts(), std::move(ys), Trajectory::Space::kTask);
+}
+
+std::vector<Demonstration> generate_demonstrations(const Scene& scene, const Backhoe& robot,
+                                                   const std::string& task_name,
+                                                   const DemoGeneratorOptions& options) {
+  const TaskSequencer sequencer(scene, robot, task_name);
+  const std::string space = "cylindrical";
+  const auto& limits = robot.limits();
+  std::vector<Demonstration> out;
+  for (int k = 1; k <= options.count; ++k) {
+    Eigen::Vector4d q = scene.robot.initial_q;
+    for (size_t ph = 0; ph < sequencer.phases().size(); ++ph) {
+      const PhasePlan& phase = sequencer.phases()[ph];
+      const std::string id = sequencer.task_name() + "_" + phase.spec.name + "_" +
+                             (k < 10 ? "0" : "") + std::to_string(k);
+      std::mt19937_64 rng(derive_seed(options.seed, "demo/" + id));
+      std::normal_distribution<double> normal(0.0, 1.0);
+      std::uniform_real_distribution<double> uniform(0.0, 1.0);
+      // Way-points: where the arm is, the operator's via points (with the hand's variability),
+      // and the phase goal as given.
+      std::vector<TaskPose> poses{robot.task_pose(q)};
+      for (TaskPose via : phase.via_B) {
+        via.p += options.via_jitter_m * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+        via.psi += options.via_jitter_rad * normal(rng);
+        poses.push_back(via);
+      }
+      poses.push_back(phase.goal_B);
+      std::vector<Eigen::Vector4d> ys, way_q;
+      Eigen::Vector4d q_ref = q;
+      for (size_t i = 0; i < poses.size(); ++i) {
+        Eigen::Vector4d y = to_task_coordinates(robot, space, poses[i]);
+        if (i == 0) {
+          way_q.push_back(q);
+        } else {
+          const IkResult ik = robot.inverse_kinematics(poses[i], q_ref);
+          if (!ik.ok()) {
+            throw DemonstrationError(id + ": way-point " + std::to_string(i) + ": " + ik.message);
+          }
+          q_ref = ik.q;
+          way_q.push_back(ik.q);
+          const Eigen::Vector4d yq = to_task_coordinates(robot, space, robot.task_pose(ik.q));
+          for (int c : {1, 3}) y(c) = ys.back()(c) + wrap_angle(yq(c) - ys.back()(c));
+        }
+        ys.push_back(y);
+      }
+      // Segment durations: an operator at a fraction of the rate limits, varying from try to try.
+      std::vector<double> durations;
+      for (size_t i = 0; i + 1 < ys.size(); ++i) {
+        double d = 0.6;
+        for (int j = 0; j < kNumJoints; ++j) {
+          d = std::max(d, 1.875 * std::abs(way_q[i + 1](j) - way_q[i](j)) /
+                              (options.operator_speed * limits[j].velocity_rad_s));
+        }
+        d *= std::max(0.7, 1.0 + options.timing_variability * normal(rng));
+        durations.push_back(d);
+      }
+      const bool shake = options.dump_shake && phase.spec.kind == PhaseKind::kDump;
+      const double shake_s = shake ? 2.0 : 0.0;
+      double total = shake_s;
+      for (double d : durations) total += d;
+      // Tremor: three sinusoids per coordinate (0.5 to 2.5 Hz), faded in and out with
+      // sin^2 so the demonstration starts and ends at rest.
+      double freq[4][3], phase_rad[4][3];
+      for (int c = 0; c < 4; ++c) {
+        for (int m = 0; m < 3; ++m) {
+          freq[c][m] = 0.5 + 2.0 * uniform(rng);
+          phase_rad[c][m] = 2.0 * M_PI * uniform(rng);
+        }
+      }
+      const int steps = std::max(kMinDemonstrationSamples,
+                                 static_cast<int>(std::ceil(total / options.sample_dt_s)));
+      Eigen::VectorXd ts(steps + 1);
+      Eigen::MatrixXd qs(steps + 1, kNumJoints);
+      Eigen::Vector4d q_prev = q;
+      for (int s = 0; s <= steps; ++s) {
+        const double t = total * s / steps;
+        Eigen::Vector4d y = ys.back();
+        double t_seg = t;
+        for (size_t i = 0; i < durations.size(); ++i) {
+          if (t_seg <= durations[i] || i + 1 == durations.size()) {
+            Eigen::VectorXd yi;
+            minimum_jerk(ys[i], ys[i + 1], durations[i], std::min(t_seg, durations[i]), &yi,
+                         nullptr, nullptr);
+            y = yi;
+            break;
+          }
+          t_seg -= durations[i];
+        }
+        if (shake && t > total - shake_s) {
+          // Three quick uncurl-curl strokes of 5 deg, towards less open (inside the limits).
+          const double u = (t - (total - shake_s)) / shake_s;
+          y(3) -= 0.087 * std::pow(std::sin(3.0 * M_PI * u), 2) * std::sin(M_PI * u);
+        }
+        const double window = std::pow(std::sin(M_PI * t / total), 2);
+        for (int c = 0; c < 4; ++c) {
+          double tremor = 0.0;
+          for (int m = 0; m < 3; ++m) {
+            tremor += std::sin(2.0 * M_PI * freq[c][m] * t + phase_rad[c][m]) / 3.0;
+          }
+          const double amp = c == 3   ? options.tremor_rad
+                             : c == 1 ? options.tremor_m / std::max(1.0, y(0))
+                                      : options.tremor_m;
+          y(c) += window * amp * tremor;
+        }
+        Eigen::Vector4d qs_row = q_prev;
+        if (s == 0) {
+          qs_row = q;
+        } else {
+          const IkResult ik =
+              robot.inverse_kinematics(from_task_coordinates(robot, space, y), q_prev);
+          if (!ik.ok()) {
+            std::ostringstream os;
+            os << id << ": sample at t=" << t << " s: " << ik.message;
+            throw DemonstrationError(os.str());
+          }
+          qs_row = ik.q;
+        }
+        ts(s) = t;
+        qs.row(s) = qs_row.transpose();
+        q_prev = qs_row;
+      }
+      Demonstration demo;
+      demo.file = id + ".csv";
+      demo.skill = to_string(phase.spec.kind);
+      demo.task = sequencer.task_name();
+      demo.meta["skill"] = demo.skill;
+      demo.meta["task"] = demo.task;
+      demo.meta["phase"] = phase.spec.name;
+      demo.meta["scene"] = fs::path(scene.source_path).filename().string();
+      demo.meta["seed"] = std::to_string(options.seed);
+      demo.meta["demonstration"] = std::to_string(k);
+      demo.meta["generator"] = "backhoe-bench demo generate";
+      demo.joints = Trajectory::from_positions(std::move(ts), std::move(qs));
+      out.push_back(std::move(demo));
+      q = q_prev;
+    }
+  }
+  return out;
+}
+
+}  // namespace backhoe

@@ -1,0 +1,148 @@
+// Demonstrations: the joint-log format (bad input named by file and row), forward kinematics to
+// task coordinates, and the generator behind scenes/demos.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "planners/dmp/demonstration.h"
+#include "tests/support/test_worlds.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string write(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+const char* kGood =
+    "# skill: dig\n"
+    "t,swing,boom,stick,bucket\n"
+    "0.0,0,0.5,1.5,0.3\n"
+    "0.1,0.01,0.5,1.5,0.3\n"
+    "0.2,0.02,0.5,1.5,0.3\n"
+    "0.3,0.03,0.5,1.5,0.3\n"
+    "0.4,0.04,0.5,1.5,0.3\n"
+    "0.5,0.05,0.5,1.5,0.3\n";
+
+void expect_error(const std::string& name, const std::string& text,
+                  const std::vector<std::string>& details) {
+  const std::string path = write(name, text);
+  try {
+    read_joint_log(path);
+    ADD_FAILURE() << name << " accepted";
+  } catch (const DemonstrationError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(path));
+    for (const std::string& d : details) EXPECT_THAT(e.what(), HasSubstr(d));
+  }
+}
+
+TEST(JointLog, ReadsItsFormat) {
+  const Demonstration d = read_joint_log(write("good.csv", kGood));
+  EXPECT_EQ(d.skill, "dig");
+  EXPECT_EQ(d.joints.size(), 6);
+  EXPECT_DOUBLE_EQ(d.joints.ys()(3, 0), 0.03);
+  EXPECT_NEAR(d.joints.yds()(3, 0), 0.1, 1e-9);
+  // The skill may come from the file name instead of a header line; no header row is needed.
+  std::string headless = kGood;
+  headless.erase(0, headless.find("0.0,"));
+  const Demonstration e = read_joint_log(write("site_carry_7.csv", headless));
+  EXPECT_EQ(e.skill, "carry");
+}
+
+TEST(JointLog, BadInputNamesTheFileAndRow) {
+  std::string nan = kGood;
+  nan.replace(nan.find("0.2,0.02"), 8, "0.2,nan");
+  expect_error("nan.csv", nan, {"line 5 (row 3)", "column 'swing'", "not finite"});
+  std::string word = kGood;
+  word.replace(word.find("0.3,0.03"), 8, "0.3,abc");
+  expect_error("word.csv", word, {"line 6 (row 4)", "'abc' is not a number"});
+  std::string back = kGood;
+  back.replace(back.find("0.4,"), 4, "0.3,");
+  expect_error("time.csv", back, {"line 7 (row 5)", "time 0.3 s does not increase"});
+  std::string cols = kGood;
+  cols.replace(cols.find("0.1,0.01,0.5,1.5,0.3"), 20, "0.1,0.01,0.5,1.5");
+  expect_error("cols.csv", cols, {"line 4 (row 2)", "4 columns, expected 5"});
+  expect_error("short.csv", "# skill: dig\n0,0,0.5,1.5,0.3\n0.1,0,0.5,1.5,0.3\n",
+               {"2 samples, expected at least 5"});
+  expect_error("noskill.csv", std::string(kGood).substr(std::string(kGood).find('\n') + 1),
+               {"skill ''"});
+}
+
+TEST(JointLog, RoundTrips) {
+  Demonstration d = read_joint_log(write("rt_in.csv", kGood));
+  d.meta["task"] = "test";
+  const std::string out = ::testing::TempDir() + "/rt_out.csv";
+  write_joint_log(out, d);
+  const Demonstration back = read_joint_log(out);
+  EXPECT_EQ(back.joints.ts(), d.joints.ts());
+  EXPECT_EQ(back.joints.ys(), d.joints.ys());
+  EXPECT_EQ(back.task, "test");
+  EXPECT_EQ(back.skill, "dig");
+}
+
+TEST(JointLog, ConvertsWithForwardKinematics) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Demonstration d = read_joint_log(write("fk.csv", kGood));
+  for (const char* space : {"cartesian", "cylindrical"}) {
+    const Trajectory task = joints_to_task(robot, space, d.joints);
+    ASSERT_EQ(task.size(), d.joints.size());
+    for (int i = 0; i < task.size(); ++i) {
+      const TaskPose fk = robot.task_pose(d.joints.ys().row(i).transpose());
+      const TaskPose back = from_task_coordinates(robot, space, task.ys().row(i).transpose());
+      EXPECT_LT((back.p - fk.p).norm(), 1e-12);
+      EXPECT_NEAR(back.psi, fk.psi, 1e-12);
+    }
+  }
+}
+
+TEST(DemoGenerator, IsSeededAndEndsEachPhaseAtItsGoal) {
+  const Scene scene = load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
+  const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  DemoGeneratorOptions options;
+  options.count = 2;
+  const auto a = generate_demonstrations(scene, robot, "", options);
+  const auto b = generate_demonstrations(scene, robot, "", options);
+  options.seed = 2;
+  const auto c = generate_demonstrations(scene, robot, "", options);
+  ASSERT_EQ(a.size(), 8u);
+  EXPECT_EQ(a[0].file, "truck_loading_dig_01.csv");
+  EXPECT_EQ(a[0].skill, "dig");
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].joints.ys(), b[i].joints.ys()) << a[i].file;
+    EXPECT_NE(a[i].joints.ys(), c[i].joints.ys()) << a[i].file;
+    EXPECT_GE(a[i].joints.size(), 100);
+    // Ends at rest where the phase's goal is.
+    const Trajectory& q = a[i].joints;
+    const Eigen::Vector4d end = q.ys().row(q.size() - 1).transpose();
+    EXPECT_LT((q.ys().row(q.size() - 2).transpose() - end).norm(), 1e-5) << a[i].file;
+    EXPECT_TRUE(robot.within_limits(end));
+  }
+  // Demonstration 1 starts at the scene's initial joints; its carry starts where its dig ended.
+  EXPECT_LT((a[0].joints.ys().row(0).transpose() - scene.robot.initial_q).norm(), 1e-12);
+  EXPECT_EQ(a[1].joints.ys().row(0), a[0].joints.ys().row(a[0].joints.size() - 1));
+}
+
+TEST(DemoGenerator, CommittedDemonstrationsAreTheGeneratorsOutput) {
+  // scenes/demos is generated data: `backhoe-bench demo generate` (seed 1, 3 per phase).
+  const Scene scene = load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
+  const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
+  DemoGeneratorOptions options;
+  const auto fresh = generate_demonstrations(scene, robot, "", options);
+  for (size_t i = 0; i < fresh.size(); i += 5) {
+    const Demonstration committed =
+        read_joint_log(std::string(BACKHOE_SCENES_DIR) + "/demos/" + fresh[i].file);
+    ASSERT_EQ(committed.joints.size(), fresh[i].joints.size()) << fresh[i].file;
+    EXPECT_LT((committed.joints.ys() - fresh[i].joints.ys()).cwiseAbs().maxCoeff(), 1e-8)
+        << fresh[i].file;
+  }
+  EXPECT_EQ(load_demonstrations(std::string(BACKHOE_SCENES_DIR) + "/demos").size(), 24u);
+}
+
+}  // namespace
+}  // namespace backhoe

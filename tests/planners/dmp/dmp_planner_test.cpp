@@ -1,0 +1,211 @@
+// The DMP planner on small worlds: obstacle avoidance on and off, the whole arm against a pole
+// beside the boom, unreachable samples, re-timing to the joint rate limits, bad demonstrations.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/collision/fcl_scene_world.h"
+#include "planners/dmp/dmp_planner.h"
+#include "tests/support/test_worlds.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+constexpr double kDeg = M_PI / 180.0;
+
+class DmpPlannerTest : public ::testing::Test {
+ protected:
+  // A carry demonstration: the swing from q_a_ to q_b_ at constant radius, height and bucket
+  // angle (minimum jerk in cylindrical coordinates), plus a radial bump of `r_bump` metres.
+  std::string demo_dir(const std::string& name, double r_bump = 0.0) const {
+    const fs::path dir = fs::path(::testing::TempDir()) / ("dmp_" + name);
+    fs::create_directories(dir);
+    const Eigen::Vector4d ya = to_task_coordinates(robot_, "cylindrical", robot_.task_pose(q_a_));
+    const Eigen::Vector4d yb = to_task_coordinates(robot_, "cylindrical", robot_.task_pose(q_b_));
+    const int n = 601;
+    const double T = 6.0;
+    Eigen::VectorXd ts(n);
+    Eigen::MatrixXd qs(n, 4);
+    Eigen::Vector4d q = q_a_;
+    for (int i = 0; i < n; ++i) {
+      const double t = T * i / (n - 1), u = t / T;
+      Eigen::VectorXd y;
+      minimum_jerk(ya, yb, T, t, &y, nullptr, nullptr);
+      y(0) += r_bump * 16 * u * u * (1 - u) * (1 - u);
+      const IkResult ik = robot_.inverse_kinematics(
+          from_task_coordinates(robot_, "cylindrical", Eigen::Vector4d(y)), q);
+      EXPECT_TRUE(ik.ok()) << "t=" << t << ": " << ik.message;
+      if (ik.ok()) q = ik.q;
+      ts(i) = t;
+      qs.row(i) = q.transpose();
+    }
+    Demonstration d;
+    d.meta["skill"] = "carry";
+    d.meta["task"] = "test";
+    d.joints = Trajectory::from_positions(ts, qs);
+    write_joint_log((dir / "test_carry_01.csv").string(), d);
+    return dir.string();
+  }
+
+  std::unique_ptr<DmpPlanner> planner(const std::string& dir, const std::string& method,
+                                      bool whole_arm = true) const {
+    DmpSettings s;
+    s.demos_dir = dir;
+    s.avoidance.method = method;
+    s.avoidance.whole_arm = whole_arm;
+    return std::make_unique<DmpPlanner>("dmp", s);
+  }
+
+  PlanningProblem problem(const CollisionWorld& world) const {
+    Goal goal;
+    goal.pose = robot_.task_pose(q_b_);
+    PlanningProblem p(robot_, world, JointState{q_a_}, goal);
+    p.kind = PhaseKind::kCarry;
+    p.limits.time_limit_s = 20.0;
+    return p;
+  }
+
+  // The sample of the path half way along the swing.
+  static Eigen::Vector4d half_way(const Trajectory& path) {
+    int best = 0;
+    for (int i = 0; i < path.size(); ++i) {
+      if (std::abs(path.ys()(i, 0) - 0.5) < std::abs(path.ys()(best, 0) - 0.5)) best = i;
+    }
+    return path.ys().row(best).transpose();
+  }
+
+  // Smallest arm-environment clearance along the path, densely.
+  double min_clearance(const CollisionWorld& world, const Trajectory& path) const {
+    double c = 1e9;
+    const Trajectory dense = path.resample(0.01);
+    for (int i = 0; i < dense.size(); ++i) c = std::min(c, world.clearance(dense.ys().row(i)));
+    return c;
+  }
+
+  const Backhoe robot_ = testing::shipped_backhoe();
+  const Eigen::Vector4d q_a_{0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};
+  const Eigen::Vector4d q_b_{1.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};
+};
+
+TEST_F(DmpPlannerTest, ObstacleOnThePathIsAvoidedWithAvoidanceAndHitWithout) {
+  const std::string dir = demo_dir("line");
+  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  const PlanResult nominal = planner(dir, "none")->solve(problem(ground));
+  ASSERT_EQ(nominal.status, PlannerStatus::kExactSolution) << nominal.message;
+  // A ball just under the tip's path, half way.
+  const Eigen::Vector4d q_mid = half_way(nominal.path);
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  X_WO.translation() = robot_.task_pose(q_mid).p - Eigen::Vector3d(0, 0, 0.15);
+  TriangleMesh ball = sphere_mesh(0.3, X_WO);
+  ball.name = "ball";
+  ball.category = "box";
+  const FclSceneWorld world(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground(), ball});
+  const PlanResult off = planner(dir, "none")->solve(problem(world));
+  EXPECT_EQ(off.status, PlannerStatus::kNoSolution);
+  EXPECT_THAT(off.message, HasSubstr("collides"));
+  EXPECT_FALSE(off.path.empty()) << "the colliding candidate is kept";
+  EXPECT_LE(min_clearance(world, off.path), 0.0);
+  for (const char* method : {"potential", "steering"}) {
+    const PlanResult on = planner(dir, method)->solve(problem(world));
+    ASSERT_EQ(on.status, PlannerStatus::kExactSolution) << method << ": " << on.message;
+    const double clearance = min_clearance(world, on.path);
+    std::cout << method << ": clearance from the ball " << clearance << " m\n";
+    EXPECT_GT(clearance, 0.0) << method;
+  }
+}
+
+TEST_F(DmpPlannerTest, TheWholeArmKeepsClearanceFromAPoleBesideTheBoom) {
+  const std::string dir = demo_dir("pole");
+  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  const PlanResult nominal = planner(dir, "none")->solve(problem(ground));
+  ASSERT_EQ(nominal.status, PlannerStatus::kExactSolution) << nominal.message;
+  // A pole reaching up to the boom's axis half way along the swing, over 2 m from the tip.
+  const Eigen::Vector4d q_mid = half_way(nominal.path);
+  const LinkPoses X = robot_.forward_kinematics(q_mid);
+  // The centre of the boom's last collision box (knee to stick pivot) (the boom is bent; its
+  // pivots' midpoint is outside it).
+  Eigen::Vector3d boom_mid = Eigen::Vector3d::Zero();
+  for (const LinkShape& shape : robot_.collision_shapes()) {
+    if (shape.link == LinkId::kBoom) {
+      boom_mid = (X[static_cast<int>(LinkId::kBoom)] * shape.X_LS).translation();  // last
+    }
+  }
+  ASSERT_GT((robot_.task_pose(q_mid).p - boom_mid).norm(), 2.0);
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  X_WO.translation() = Eigen::Vector3d(boom_mid.x(), boom_mid.y(), 0.5 * boom_mid.z());
+  TriangleMesh pole = cylinder_mesh(0.1, boom_mid.z(), X_WO);
+  pole.name = "pole";
+  pole.category = "pole";
+  const FclSceneWorld world(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground(), pole});
+  EXPECT_EQ(planner(dir, "none")->solve(problem(world)).status, PlannerStatus::kNoSolution);
+  const PlanResult tip_only = planner(dir, "potential", false)->solve(problem(world));
+  EXPECT_EQ(tip_only.status, PlannerStatus::kNoSolution) << "the tip never comes near the pole";
+  const PlanResult arm = planner(dir, "potential", true)->solve(problem(world));
+  ASSERT_EQ(arm.status, PlannerStatus::kExactSolution) << arm.message;
+  const double clearance = min_clearance(world, arm.path);
+  std::cout << "whole arm: clearance from the pole " << clearance << " m\n";
+  EXPECT_GT(clearance, 0.0);
+}
+
+TEST_F(DmpPlannerTest, AnUnreachableSampleIsAReportedFailure) {
+  // The demonstration reaches 1.5 m further out on the way; with a goal 1.5 m further out
+  // too, the generalised motion goes beyond the arm's reach.
+  const std::string dir = demo_dir("far", 1.5);
+  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  PlanningProblem p = problem(ground);
+  Eigen::Vector4d y = to_task_coordinates(robot_, "cylindrical", p.goal.pose);
+  y(0) += 1.5;
+  p.goal.pose = from_task_coordinates(robot_, "cylindrical", y);
+  ASSERT_TRUE(robot_.inverse_kinematics(p.goal.pose, q_b_).ok());
+  const PlanResult r = planner(dir, "none")->solve(p);
+  EXPECT_EQ(r.status, PlannerStatus::kNoSolution);
+  EXPECT_THAT(r.message, HasSubstr("unreachable sample at t="));
+  EXPECT_TRUE(r.path.empty());
+}
+
+TEST_F(DmpPlannerTest, TauFollowsTheJointRateLimits) {
+  const std::string dir = demo_dir("timing");
+  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  double durations[2], peaks[2];
+  for (int k = 0; k < 2; ++k) {
+    auto p = planner(dir, "none");
+    const double fraction = k == 0 ? 0.8 : 0.4;
+    p->params().set("speed_fraction", std::to_string(fraction));
+    p->params().set("acceleration_limit", "100");
+    const PlanResult r = p->solve(problem(ground));
+    ASSERT_EQ(r.status, PlannerStatus::kExactSolution) << r.message;
+    double peak = 0.0;
+    const Trajectory dense = r.path.resample(0.01);
+    for (int i = 0; i < dense.size(); ++i) {
+      for (int j = 0; j < kNumJoints; ++j) {
+        peak = std::max(peak, std::abs(dense.yds()(i, j)) / robot_.limits()[j].velocity_rad_s);
+      }
+    }
+    EXPECT_LE(peak, fraction * 1.03);
+    EXPECT_GE(peak, fraction * 0.75);
+    durations[k] = r.path.duration();
+    peaks[k] = peak;
+  }
+  // Rates scale with 1 / tau: half the speed fraction, (about) twice the duration.
+  EXPECT_GT(durations[1], 1.5 * durations[0]);
+  EXPECT_NEAR(durations[1] * peaks[1] / (durations[0] * peaks[0]), 1.0, 0.1);
+}
+
+TEST_F(DmpPlannerTest, BadDemonstrationsAreAnAbortNamingTheFile) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "dmp_bad";
+  fs::create_directories(dir);
+  std::ofstream(dir / "x_dig_01.csv") << "0,0,0.5,1.5,0.3\n0.1,0,0.5,1.5\n";
+  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  const PlanResult r = planner(dir.string(), "potential")->solve(problem(ground));
+  EXPECT_EQ(r.status, PlannerStatus::kAbort);
+  EXPECT_THAT(r.message, HasSubstr("x_dig_01.csv: line 2 (row 2)"));
+}
+
+}  // namespace
+}  // namespace backhoe
