@@ -11,6 +11,11 @@ PACKAGES=(
   libyaml-cpp-dev                  # scene files
   libfcl-dev libccd-dev            # exact collision and distance, fcl::OcTree
   liboctomap-dev                   # the collision map (perceived octree backend)
+  libpcl-dev                       # perception: VoxelGrid, RANSAC planes, clustering, PCD/PLY
+  libopencv-calib3d-dev libopencv-imgproc-dev  # perception: StereoBM block matching
+  libembree-dev                    # perception: ray casting the scene for simulated sensors
+  libompl-dev                      # sampling-based baselines (RRT, RRTConnect, PRM, ...)
+  libboost-graph-dev               # A* on the joint lattice
   nlohmann-json3-dev libcli11-dev libspdlog-dev  # JSON, command line, logging
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and micro benchmarks
 )

@@ -2,7 +2,10 @@
 
 #include <stdexcept>
 
+#include "planners/astar/astar_planner.h"
+#include "planners/dmp/dmp_planner.h"
 #include "planners/interpolation/interpolation_planner.h"
+#include "planners/ompl/ompl_planner.h"
 
 namespace backhoe {
 
@@ -15,6 +18,54 @@ const std::vector<PlannerEntry>& planner_registry() {
        "way-point interpolation: minimum-jerk segments through the operator via points, IK per "
        "sample (no obstacle avoidance)",
        [] { return std::make_unique<InterpolationPlanner>(); }},
+      // OMPL baselines (planners/ompl), unconstrained and bucket-constrained.
+      {"rrt", "OMPL RRT in joint space, IK goal region",
+       [] { return std::make_unique<OmplPlanner>("rrt", false); }},
+      {"rrtconnect", "OMPL RRTConnect in joint space, IK goal region",
+       [] { return std::make_unique<OmplPlanner>("rrtconnect", false); }},
+      {"prm", "OMPL PRM in joint space; the roadmap is kept across the queries of one scene",
+       [] { return std::make_unique<OmplPlanner>("prm", false); }},
+      {"rrtstar", "OMPL RRT* in joint space (path length), fixed iteration budget",
+       [] { return std::make_unique<OmplPlanner>("rrtstar", false); }},
+      {"lazyprm", "OMPL LazyPRM in joint space",
+       [] { return std::make_unique<OmplPlanner>("lazyprm", false); }},
+      {"bitstar", "OMPL BIT* in joint space, stops at its first solution",
+       [] { return std::make_unique<OmplPlanner>("bitstar", false); }},
+      {"kpiece", "OMPL KPIECE1 in joint space",
+       [] { return std::make_unique<OmplPlanner>("kpiece", false); }},
+      {"rrt-constrained", "OMPL RRT keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("rrt", true); }},
+      {"rrtconnect-constrained",
+       "OMPL RRTConnect keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("rrtconnect", true); }},
+      {"prm-constrained", "OMPL PRM keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("prm", true); }},
+      {"rrtstar-constrained", "OMPL RRT* keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("rrtstar", true); }},
+      {"lazyprm-constrained", "OMPL LazyPRM keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("lazyprm", true); }},
+      {"bitstar-constrained", "OMPL BIT* keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("bitstar", true); }},
+      {"kpiece-constrained", "OMPL KPIECE1 keeping psi in the bucket-angle band while loaded",
+       [] { return std::make_unique<OmplPlanner>("kpiece", true); }},
+      // The paper's planner (planners/dmp) and its ablation without the coupling term.
+      {"dmp",
+       "dynamic movement primitives learned from the demonstrations in scenes/demos, whole-arm "
+       "potential-field obstacle avoidance, closed-form IK per 1 kHz step",
+       [] { return std::make_unique<DmpPlanner>("dmp"); }},
+      {"dmp-no-avoidance", "the dmp planner without obstacle avoidance (ablation)",
+       [] {
+         DmpSettings settings;
+         settings.avoidance.method = "none";
+         return std::make_unique<DmpPlanner>("dmp-no-avoidance", settings);
+       }},
+      // A* on a joint-space lattice (planners/astar).
+      {"astar", "A* (Boost.Graph) on a joint-space lattice, lazy collision checking",
+       [] { return std::make_unique<AstarPlanner>(false); }},
+      {"astar-constrained",
+       "A* on the lattice over (swing, boom, stick, psi), psi in the bucket-angle band while "
+       "loaded",
+       [] { return std::make_unique<AstarPlanner>(true); }},
   };
   return registry;
 }

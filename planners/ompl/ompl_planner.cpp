@@ -1,0 +1,781 @@
+#include "planners/ompl/ompl_planner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include <ompl/base/ConstrainedSpaceInformation.h>
+#include <ompl/base/Constraint.h>
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/PlannerData.h>
+#include <ompl/base/goals/GoalSampleableRegion.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/spaces/constraint/ProjectedStateSpace.h>
+#include <ompl/datastructures/NearestNeighborsSqrtApprox.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/kpiece/KPIECE1.h>
+#include <ompl/geometric/planners/prm/LazyPRM.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/rrt/RRT.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/util/Console.h>
+
+#include "core/control/time_parameterization.h"
+#include "core/scene/seed.h"
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace backhoe {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kTwoPi = 2.0 * M_PI;
+
+std::uint_fast32_t seed32(uint64_t seed, const std::string& purpose) {
+  const uint64_t s = derive_seed(seed, purpose);
+  return static_cast<std::uint_fast32_t>((s ^ (s >> 32)) & 0xffffffffu) | 1u;
+}
+
+// ---- Coordinates -------------------------------------------------------------------------------
+// kJoint: y = q. kPsi: y = (swing, boom, stick, psi) with the bucket derived (linear, invertible
+// because the bucket's psi coefficient is +-1). kProjected: y = q on the manifold psi = target.
+struct Chart {
+  enum class Mode { kJoint, kPsi, kProjected };
+  Mode mode = Mode::kJoint;
+  Eigen::Vector4d c = Eigen::Vector4d::Zero();
+  double offset = 0.0;
+
+  Eigen::Vector4d to_q(const Eigen::Vector4d& y) const {
+    if (mode != Mode::kPsi) return y;
+    Eigen::Vector4d q = y;
+    q(3) = (y(3) - offset - c(0) * y(0) - c(1) * y(1) - c(2) * y(2)) / c(3);
+    return q;
+  }
+  Eigen::Vector4d to_y(const Eigen::Vector4d& q) const {
+    if (mode != Mode::kPsi) return q;
+    Eigen::Vector4d y = q;
+    y(3) = offset + c.dot(q);
+    return y;
+  }
+};
+
+Eigen::Vector4d read_state(const Chart& chart, const ob::State* s) {
+  Eigen::Vector4d y;
+  if (chart.mode == Chart::Mode::kProjected) {
+    const auto& v = *s->as<ob::ConstrainedStateSpace::StateType>();
+    for (int i = 0; i < 4; ++i) y(i) = v[i];
+  } else {
+    const double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (int i = 0; i < 4; ++i) y(i) = v[i];
+  }
+  return y;
+}
+
+void write_state(const Chart& chart, const Eigen::Vector4d& y, ob::State* s) {
+  if (chart.mode == Chart::Mode::kProjected) {
+    auto& v = *s->as<ob::ConstrainedStateSpace::StateType>();
+    for (int i = 0; i < 4; ++i) v[i] = y(i);
+  } else {
+    double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (int i = 0; i < 4; ++i) v[i] = y(i);
+  }
+}
+
+// ---- Seeded sampling ----------------------------------------------------------------------------
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint_fast32_t seed)
+      : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+// Every sampler this space hands out (through allocStateSampler or allocDefaultStateSampler,
+// also from wrappers such as the projected space) gets the next seed of a per-solve sequence.
+class SeededSpace : public ob::RealVectorStateSpace {
+ public:
+  SeededSpace(std::uint_fast32_t seed) : ob::RealVectorStateSpace(4), seed_(seed) {}
+  ob::StateSamplerPtr allocDefaultStateSampler() const override {
+    return std::make_shared<SeededSampler>(this, seed_ + 7919u * static_cast<unsigned>(count_++));
+  }
+
+ private:
+  std::uint_fast32_t seed_;
+  mutable int count_ = 0;
+};
+
+class PsiConstraint : public ob::Constraint {
+ public:
+  PsiConstraint(const Eigen::Vector4d& c, double offset, double target)
+      : ob::Constraint(4, 1), c_(c), offset_(offset), target_(target) {}
+  void function(const Eigen::Ref<const Eigen::VectorXd>& x,
+                Eigen::Ref<Eigen::VectorXd> out) const override {
+    out(0) = offset_ + c_.dot(x.head<4>()) - target_;
+  }
+  void jacobian(const Eigen::Ref<const Eigen::VectorXd>&,
+                Eigen::Ref<Eigen::MatrixXd> out) const override {
+    out.row(0) = c_.transpose();
+  }
+
+ private:
+  Eigen::Vector4d c_;
+  double offset_, target_;
+};
+
+// ---- Validity
+// ------------------------------------------------------------------------------------
+struct WorldQuery {
+  const CollisionWorld* world = nullptr;
+  ContactAllowance allow;
+  Chart chart;
+  double resolution_rad = 0.005;
+};
+
+class WorldValidity : public ob::StateValidityChecker {
+ public:
+  WorldValidity(const ob::SpaceInformationPtr& si, const WorldQuery* query)
+      : ob::StateValidityChecker(si), query_(query) {}
+  bool isValid(const ob::State* s) const override {
+    return query_->world->is_valid(query_->chart.to_q(read_state(query_->chart, s)), query_->allow);
+  }
+
+ private:
+  const WorldQuery* query_;
+};
+
+// Straight segments in the chart are straight in joint space (the chart is linear), so the
+// world's own segment check applies.
+class WorldMotion : public ob::MotionValidator {
+ public:
+  WorldMotion(const ob::SpaceInformationPtr& si, const WorldQuery* query)
+      : ob::MotionValidator(si), query_(query) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const bool ok = query_->world->is_motion_valid(
+        query_->chart.to_q(read_state(query_->chart, s1)),
+        query_->chart.to_q(read_state(query_->chart, s2)), query_->resolution_rad, query_->allow);
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    // Walk from s1 at the resolution to report the last valid state, as OMPL's validators do.
+    const Eigen::Vector4d y1 = read_state(query_->chart, s1);
+    const Eigen::Vector4d y2 = read_state(query_->chart, s2);
+    const Eigen::Vector4d q1 = query_->chart.to_q(y1), q2 = query_->chart.to_q(y2);
+    const double span = (q2 - q1).cwiseAbs().maxCoeff();
+    const int steps = std::max(1, static_cast<int>(std::ceil(span / query_->resolution_rad)));
+    for (int k = 1; k <= steps; ++k) {
+      const double t = static_cast<double>(k) / steps;
+      if (!query_->world->is_valid(q1 + t * (q2 - q1), query_->allow)) {
+        const double t_last = static_cast<double>(k - 1) / steps;
+        if (last_valid.first != nullptr) {
+          write_state(query_->chart, y1 + t_last * (y2 - y1), last_valid.first);
+        }
+        last_valid.second = t_last;
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+
+ private:
+  const WorldQuery* query_;
+};
+
+// ---- Goal region -----------------------------------------------------------------------------
+// Bucket-tip poses within the position tolerance and psi within [psi_lo, psi_hi] (unwrapped,
+// the intersection of the goal tolerance and, when constrained, the band), through every IK
+// branch. The first sample is the given goal configuration.
+class IkGoalRegion : public ob::GoalSampleableRegion {
+ public:
+  IkGoalRegion(const ob::SpaceInformationPtr& si, const PlanningProblem& problem,
+               const Chart& chart, const Eigen::Vector4d& first_q, double psi_lo, double psi_hi,
+               unsigned int max_samples, std::uint_fast32_t seed)
+      : ob::GoalSampleableRegion(si),
+        problem_(problem),
+        chart_(chart),
+        first_q_(first_q),
+        psi_lo_(psi_lo),
+        psi_hi_(psi_hi),
+        max_samples_(max_samples) {
+    rng_.setLocalSeed(seed);
+    setThreshold(1e-9);
+  }
+
+  double distanceGoal(const ob::State* st) const override {
+    const Eigen::Vector4d q = chart_.to_q(read_state(chart_, st));
+    const TaskPose reached = problem_.robot.task_pose(q);
+    const double dp = std::max(0.0, (reached.p - problem_.goal.pose.p).norm() -
+                                        problem_.goal.position_tolerance_m * (1.0 - 1e-9));
+    const double dpsi = std::max(0.0, std::abs(wrap_angle(reached.psi - problem_.goal.pose.psi)) -
+                                          problem_.goal.psi_tolerance_rad * (1.0 - 1e-9));
+    return dp + dpsi;
+  }
+
+  void sampleGoal(ob::State* st) const override {
+    if (!first_used_) {
+      first_used_ = true;
+      write_state(chart_, chart_.to_y(first_q_), st);
+      return;
+    }
+    const Backhoe& robot = problem_.robot;
+    for (int attempt = 0; attempt < 200; ++attempt) {
+      // Uniform in the ball of 0.9 x the tolerance (margin against rounding).
+      Eigen::Vector3d d;
+      do {
+        d = Eigen::Vector3d(rng_.uniformReal(-1, 1), rng_.uniformReal(-1, 1),
+                            rng_.uniformReal(-1, 1));
+      } while (d.squaredNorm() > 1.0);
+      TaskPose pose;
+      pose.p = problem_.goal.pose.p + 0.9 * problem_.goal.position_tolerance_m * d;
+      const double mid = 0.5 * (psi_lo_ + psi_hi_), half = 0.45 * (psi_hi_ - psi_lo_);
+      pose.psi = mid + half * rng_.uniformReal(-1, 1);
+      const std::vector<Eigen::Vector4d> all = robot.inverse_kinematics_all(pose);
+      if (all.empty()) continue;
+      const Eigen::Vector4d q = all[rng_.uniformInt(0, static_cast<int>(all.size()) - 1)];
+      if (!robot.within_limits(q)) continue;
+      const Eigen::Vector4d y = chart_.to_y(q);
+      if (chart_.mode == Chart::Mode::kPsi) {
+        // The wrapped IK solution may sit one turn of psi away from the band.
+        if (y(3) < psi_lo_ - 1e-9 || y(3) > psi_hi_ + 1e-9) continue;
+      }
+      write_state(chart_, y, st);
+      if (!si_->satisfiesBounds(st)) continue;
+      if (!si_->isValid(st)) continue;
+      return;
+    }
+    write_state(chart_, chart_.to_y(first_q_), st);
+  }
+
+  unsigned int maxSampleCount() const override { return max_samples_; }
+
+ private:
+  const PlanningProblem& problem_;
+  Chart chart_;
+  Eigen::Vector4d first_q_;
+  double psi_lo_, psi_hi_;
+  unsigned int max_samples_;
+  mutable ompl::RNG rng_;
+  mutable bool first_used_ = false;
+};
+
+// ---- Planners with per-instance seeds ---------------------------------------------------------
+// The RNG members are protected in OMPL 1.5; KPIECE1's Discretization keeps its RNG private,
+// reached through the explicit-instantiation access rule (explicit instantiations may name
+// private members; the standard's only sanctioned way to do so without editing OMPL).
+template <typename Tag, typename Tag::type Member>
+struct MemberAccess {
+  friend typename Tag::type member(Tag) { return Member; }
+};
+
+class SeededRRT : public og::RRT {
+ public:
+  using og::RRT::RRT;
+  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
+};
+class SeededRRTConnect : public og::RRTConnect {
+ public:
+  using og::RRTConnect::RRTConnect;
+  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
+};
+class SeededRRTstar : public og::RRTstar {
+ public:
+  using og::RRTstar::RRTstar;
+  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
+};
+class SeededKPIECE1 : public og::KPIECE1 {
+ public:
+  using og::KPIECE1::KPIECE1;
+  using Disc = og::Discretization<og::KPIECE1::Motion>;
+  struct DiscRng {
+    using type = ompl::RNG Disc::*;
+    friend type member(DiscRng);
+  };
+  void seed(std::uint_fast32_t s) {
+    rng_.setLocalSeed(s);
+    (disc_.*member(DiscRng{})).setLocalSeed(s + 1u);
+  }
+};
+template struct MemberAccess<SeededKPIECE1::DiscRng,
+                             &og::Discretization<og::KPIECE1::Motion>::rng_>;
+
+// PRM grown in fixed batches with the solution check in this thread (OMPL's PRM::solve checks in
+// a second thread, so the roadmap size at the first solution depends on timing).
+class SteppedPRM : public og::PRM {
+ public:
+  SteppedPRM(const ob::SpaceInformationPtr& si, int batch) : og::PRM(si), batch_(batch) {}
+  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
+  double construction_time_s = 0.0;
+
+  ob::PlannerStatus solve(const ob::PlannerTerminationCondition& ptc) override {
+    checkValidity();
+    auto* goal = dynamic_cast<ob::GoalSampleableRegion*>(pdef_->getGoal().get());
+    if (goal == nullptr) return ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE;
+    while (const ob::State* st = pis_.nextStart()) {
+      startM_.push_back(addMilestone(si_->cloneState(st)));
+    }
+    if (startM_.empty()) return ob::PlannerStatus::INVALID_START;
+    if (!sampler_) sampler_ = si_->allocValidStateSampler();
+    if (!simpleSampler_) simpleSampler_ = si_->allocStateSampler();
+    ob::State* work = si_->allocState();
+    std::vector<ob::State*> expand_work(kBounceSteps);
+    si_->allocStates(expand_work);
+    ob::PathPtr solution;
+    bool found = false;
+    unsigned int goal_draws = 0;
+    while (!ptc) {
+      // A new goal sample now and then (the first immediately).
+      if (goalM_.empty() || goal_draws < 1 + goalM_.size() / 4) {
+        if (const ob::State* st = goalM_.empty() ? pis_.nextGoal(ptc) : pis_.nextGoal()) {
+          goalM_.push_back(addMilestone(si_->cloneState(st)));
+        }
+        ++goal_draws;
+      }
+      if (!goalM_.empty() && maybeConstructSolution(startM_, goalM_, solution)) {
+        found = true;
+        break;
+      }
+      const auto t0 = Clock::now();
+      int grown = 0;
+      const ob::PlannerTerminationCondition grow_ptc([&] { return ptc() || grown++ >= batch_; });
+      growRoadmap(grow_ptc, work);
+      int expanded = 0;
+      const ob::PlannerTerminationCondition expand_ptc(
+          [&] { return ptc() || expanded++ >= batch_ / 2; });
+      expandRoadmap(expand_ptc, expand_work);
+      construction_time_s += std::chrono::duration<double>(Clock::now() - t0).count();
+      goal_draws = 0;
+    }
+    si_->freeState(work);
+    si_->freeStates(expand_work);
+    if (!found) return ob::PlannerStatus::TIMEOUT;
+    pdef_->addSolutionPath(solution, false, 0.0, getName());
+    return ob::PlannerStatus::EXACT_SOLUTION;
+  }
+
+ private:
+  static constexpr size_t kBounceSteps = 5;  // PRM's own magic::MAX_RANDOM_BOUNCE_STEPS
+  int batch_;
+};
+
+// Simplifier whose shortcut choices come from the trial seed.
+class SeededSimplifier : public og::PathSimplifier {
+ public:
+  SeededSimplifier(const ob::SpaceInformationPtr& si, std::uint_fast32_t s)
+      : og::PathSimplifier(si) {
+    rng_.setLocalSeed(s);
+  }
+};
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << std::setprecision(6) << v;
+  return os.str();
+}
+
+double unwrap_near(double angle, double reference) {
+  return angle + kTwoPi * std::round((reference - angle) / kTwoPi);
+}
+
+}  // namespace
+
+// Everything one solve builds; PRM keeps it across the queries of one scene.
+struct OmplPlanner::Roadmap {
+  const CollisionWorld* world = nullptr;
+  bool bucket_terrain = false;
+  Chart::Mode mode = Chart::Mode::kJoint;
+  double psi_lo = 0.0, psi_hi = 0.0;
+  std::unique_ptr<WorldQuery> query;
+  ob::StateSpacePtr space;
+  ob::SpaceInformationPtr si;
+  ob::PlannerPtr planner;
+  uint64_t queries = 0;
+};
+
+OmplPlanner::OmplPlanner(const std::string& algorithm, bool constrained)
+    : algorithm_(algorithm), constrained_(constrained) {
+  static const char* const kKnown[] = {"rrt",     "rrtconnect", "prm",   "rrtstar",
+                                       "lazyprm", "bitstar",    "kpiece"};
+  if (std::find(std::begin(kKnown), std::end(kKnown), algorithm) == std::end(kKnown)) {
+    throw std::invalid_argument("unknown OMPL algorithm '" + algorithm + "'");
+  }
+  ompl::msg::setLogLevel(ompl::msg::LOG_ERROR);
+  const bool tree = algorithm == "rrt" || algorithm == "rrtconnect" || algorithm == "rrtstar" ||
+                    algorithm == "kpiece" || algorithm == "lazyprm";
+  if (tree) {
+    params_.declare_double("range", &settings_.range_rad, 0.0, 10.0,
+                           "maximum motion added in one step [rad, in joint space]; 0 = OMPL "
+                           "default (0.2 x space extent)");
+  }
+  if (algorithm == "rrt" || algorithm == "rrtstar" || algorithm == "kpiece") {
+    params_.declare_double("goal_bias", &settings_.goal_bias, 0.0, 1.0,
+                           "probability of extending towards a goal sample");
+  }
+  if (algorithm == "rrtstar") {
+    params_.declare_int("iterations", &settings_.iterations, 1, 10000000,
+                        "RRT* iterations after which it stops once it has a solution");
+  }
+  if (algorithm == "rrtstar" || algorithm == "bitstar") {
+    params_.declare_double("rewire_factor", &settings_.rewire_factor, 1.0, 10.0,
+                           "rewiring radius / k-nearest multiplier");
+  }
+  if (algorithm == "prm") {
+    params_.declare_int("max_nearest_neighbors", &settings_.max_nearest_neighbors, 1, 1000,
+                        "roadmap neighbours connected to each new milestone");
+    params_.declare_int("batch", &settings_.prm_batch, 1, 100000,
+                        "roadmap growth steps between solution checks");
+  }
+  if (algorithm == "bitstar") {
+    params_.declare_int("samples_per_batch", &settings_.samples_per_batch, 1, 1000000,
+                        "BIT* samples per batch");
+  }
+  if (algorithm == "kpiece") {
+    params_.declare_double("border_fraction", &settings_.border_fraction, 0.0, 1.0,
+                           "fraction of time spent expanding border cells");
+  }
+  params_.declare_double("check_resolution", &settings_.check_resolution_rad, 1e-4, 0.5,
+                         "largest joint step between collision checks on a motion [rad]");
+  params_.declare_bool("simplify", &settings_.simplify,
+                       "shortcut the path with OMPL's PathSimplifier (reduce vertices, shortcut)");
+  if (constrained_) {
+    params_.declare_enum("manifold", &settings_.manifold, {"exact", "projected"},
+                         "how the bucket-angle band is kept: exact (plan in swing, boom, stick, "
+                         "psi with the bucket derived) or projected (OMPL ProjectedStateSpace)");
+  }
+  params_.declare_double("acceleration_limit", &settings_.acceleration_limit_rad_s2, 0.01, 100.0,
+                         "joint acceleration limit of the time parameterisation [rad/s^2]");
+  params_.declare_double("velocity_scale", &settings_.velocity_scale, 0.01, 1.0,
+                         "fraction of the URDF joint velocity limits used for timing");
+  params_.declare_double("sample_dt", &settings_.sample_dt_s, 1e-3, 1.0,
+                         "output trajectory sample period [s]");
+}
+
+OmplPlanner::~OmplPlanner() = default;
+
+std::string OmplPlanner::name() const {
+  return constrained_ ? algorithm_ + "-constrained" : algorithm_;
+}
+
+void OmplPlanner::clear() { roadmap_.reset(); }
+
+PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
+  const auto t_begin = Clock::now();
+  const uint64_t checks_before = problem.world.check_count();
+  const auto elapsed = [&] {
+    return std::chrono::duration<double>(Clock::now() - t_begin).count();
+  };
+  auto finish = [&](PlanResult r) {
+    r.stats.planning_time_s = elapsed();
+    r.stats.collision_checks = problem.world.check_count() - checks_before;
+    return r;
+  };
+  auto fail = [&](PlannerStatus status, std::string message) {
+    PlanResult r;
+    r.status = status;
+    r.message = std::move(message);
+    return finish(std::move(r));
+  };
+  if (!(problem.limits.time_limit_s > 0.0)) {
+    return fail(PlannerStatus::kTimeout,
+                "time limit " + fmt(problem.limits.time_limit_s) + " s leaves no time to plan");
+  }
+  Eigen::Vector4d goal_q;
+  if (auto bad = check_start_and_goal(problem, &goal_q)) return finish(std::move(*bad));
+  const Backhoe& robot = problem.robot;
+  const Eigen::Vector4d& q0 = problem.start.q;
+
+  // Coordinates and the psi range of the goal region.
+  Chart chart;
+  chart.c = robot.psi_coefficients();
+  chart.offset = robot.psi_offset();
+  const double psi0 = chart.offset + chart.c.dot(q0);
+  double goal_psi = unwrap_near(problem.goal.pose.psi, psi0);
+  double psi_goal_lo = goal_psi - problem.goal.psi_tolerance_rad;
+  double psi_goal_hi = goal_psi + problem.goal.psi_tolerance_rad;
+  double band_lo = 0.0, band_hi = 0.0;
+  const bool banded = constrained_ && problem.loaded && problem.constraints.bucket_angle;
+  if (banded) {
+    const BucketAngleBand& band = *problem.constraints.bucket_angle;
+    const double ref = unwrap_near(band.psi_ref_rad, psi0);
+    band_lo = ref - band.tolerance_rad;
+    band_hi = ref + band.tolerance_rad;
+    if (psi0 < band_lo - 1e-9 || psi0 > band_hi + 1e-9) {
+      return fail(PlannerStatus::kInvalidStart, "start: psi " + fmt(psi0) +
+                                                    " rad is outside the bucket-angle band [" +
+                                                    fmt(band_lo) + ", " + fmt(band_hi) + "] rad");
+    }
+    goal_psi = unwrap_near(problem.goal.pose.psi, ref);
+    psi_goal_lo = std::max(goal_psi - problem.goal.psi_tolerance_rad, band_lo);
+    psi_goal_hi = std::min(goal_psi + problem.goal.psi_tolerance_rad, band_hi);
+    if (settings_.manifold == "projected") {
+      chart.mode = Chart::Mode::kProjected;
+      // The manifold is psi = psi(start): the goal must allow that psi.
+      if (psi0 < psi_goal_lo - 1e-9 || psi0 > psi_goal_hi + 1e-9) {
+        return fail(PlannerStatus::kInvalidGoal,
+                    "goal: psi " + fmt(goal_psi) + " +- " + fmt(problem.goal.psi_tolerance_rad) +
+                        " rad does not contain the start's psi " + fmt(psi0) +
+                        " rad, the projected manifold's level");
+      }
+      psi_goal_lo = psi_goal_hi = psi0;
+    } else {
+      chart.mode = Chart::Mode::kPsi;
+    }
+    if (psi_goal_lo > psi_goal_hi + 1e-12) {
+      return fail(PlannerStatus::kInvalidGoal, "goal: psi " + fmt(goal_psi) + " +- " +
+                                                   fmt(problem.goal.psi_tolerance_rad) +
+                                                   " rad does not meet the bucket-angle band [" +
+                                                   fmt(band_lo) + ", " + fmt(band_hi) + "] rad");
+    }
+    const double goal_q_psi = chart.offset + chart.c.dot(goal_q);
+    if (unwrap_near(goal_q_psi, psi0) < psi_goal_lo - 1e-9 ||
+        unwrap_near(goal_q_psi, psi0) > psi_goal_hi + 1e-9) {
+      // The nominal goal configuration is off the band: find a goal sample on it.
+      bool found = false;
+      TaskPose pose = problem.goal.pose;
+      pose.psi = 0.5 * (psi_goal_lo + psi_goal_hi);
+      const IkResult ik = robot.inverse_kinematics(pose, q0);
+      if (ik.ok() && problem.world.is_valid(ik.q, problem.allow)) {
+        goal_q = ik.q;
+        found = true;
+      }
+      if (!found) {
+        return fail(PlannerStatus::kInvalidGoal,
+                    "goal: no valid configuration with psi inside the band reaches the goal");
+      }
+    }
+  }
+
+  // The state space, validity and planner; PRM keeps them across queries of one scene.
+  const uint64_t query_seed = problem.seed;
+  const bool reuse = algorithm_ == "prm" && roadmap_ && roadmap_->world == &problem.world &&
+                     roadmap_->bucket_terrain == problem.allow.bucket_terrain &&
+                     roadmap_->mode == chart.mode &&
+                     (chart.mode == Chart::Mode::kJoint ||
+                      (roadmap_->psi_lo == band_lo && roadmap_->psi_hi == band_hi &&
+                       chart.mode == Chart::Mode::kPsi));
+  if (!reuse) {
+    auto rm = std::make_unique<Roadmap>();
+    rm->world = &problem.world;
+    rm->bucket_terrain = problem.allow.bucket_terrain;
+    rm->mode = chart.mode;
+    rm->psi_lo = band_lo;
+    rm->psi_hi = band_hi;
+    rm->query = std::make_unique<WorldQuery>();
+    rm->query->world = &problem.world;
+    rm->query->allow = problem.allow;
+    rm->query->chart = chart;
+    rm->query->resolution_rad = settings_.check_resolution_rad;
+
+    auto ambient = std::make_shared<SeededSpace>(seed32(query_seed, "ompl/sampler"));
+    ob::RealVectorBounds bounds(4);
+    for (int j = 0; j < kNumJoints; ++j) {
+      bounds.setLow(j, robot.limits()[j].lower_rad);
+      bounds.setHigh(j, robot.limits()[j].upper_rad);
+    }
+    if (chart.mode == Chart::Mode::kPsi) {
+      bounds.setLow(3, band_lo);
+      bounds.setHigh(3, band_hi);
+    }
+    ambient->setBounds(bounds);
+    if (chart.mode == Chart::Mode::kProjected) {
+      auto constraint = std::make_shared<PsiConstraint>(chart.c, chart.offset, psi0);
+      auto css = std::make_shared<ob::ProjectedStateSpace>(ambient, constraint);
+      css->setDelta(std::max(settings_.check_resolution_rad, 0.01));
+      rm->space = css;
+      rm->si = std::make_shared<ob::ConstrainedSpaceInformation>(css);
+    } else {
+      rm->space = ambient;
+      rm->si = std::make_shared<ob::SpaceInformation>(ambient);
+      rm->si->setMotionValidator(std::make_shared<WorldMotion>(rm->si, rm->query.get()));
+    }
+    rm->si->setStateValidityChecker(std::make_shared<WorldValidity>(rm->si, rm->query.get()));
+    rm->si->setStateValidityCheckingResolution(
+        std::min(1.0, settings_.check_resolution_rad / rm->space->getMaximumExtent()));
+    rm->si->setup();
+
+    const auto& si = rm->si;
+    const std::uint_fast32_t ps = seed32(query_seed, "ompl/planner");
+    if (algorithm_ == "rrt") {
+      auto p = std::make_shared<SeededRRT>(si);
+      p->seed(ps);
+      p->setNearestNeighbors<ompl::NearestNeighborsSqrtApprox>();
+      p->setGoalBias(settings_.goal_bias);
+      if (settings_.range_rad > 0) p->setRange(settings_.range_rad);
+      rm->planner = p;
+    } else if (algorithm_ == "rrtconnect") {
+      auto p = std::make_shared<SeededRRTConnect>(si);
+      p->seed(ps);
+      p->setNearestNeighbors<ompl::NearestNeighborsSqrtApprox>();
+      if (settings_.range_rad > 0) p->setRange(settings_.range_rad);
+      rm->planner = p;
+    } else if (algorithm_ == "rrtstar") {
+      auto p = std::make_shared<SeededRRTstar>(si);
+      p->seed(ps);
+      p->setNearestNeighbors<ompl::NearestNeighborsSqrtApprox>();
+      p->setGoalBias(settings_.goal_bias);
+      p->setRewireFactor(settings_.rewire_factor);
+      if (settings_.range_rad > 0) p->setRange(settings_.range_rad);
+      rm->planner = p;
+    } else if (algorithm_ == "prm") {
+      // PRM::setup sets the distance function only on its default nearest-neighbour structure
+      // (GNAT: random pivots, exact answers).
+      auto p = std::make_shared<SteppedPRM>(si, settings_.prm_batch);
+      p->seed(ps);
+      p->setMaxNearestNeighbors(static_cast<unsigned>(settings_.max_nearest_neighbors));
+      rm->planner = p;
+    } else if (algorithm_ == "lazyprm") {
+      // LazyPRM::setup sets the distance function only on its default (GNAT, exact answers).
+      auto p = std::make_shared<og::LazyPRM>(si);
+      if (settings_.range_rad > 0) p->setRange(settings_.range_rad);
+      rm->planner = p;
+    } else if (algorithm_ == "bitstar") {
+      // BIT* keeps OMPL's default GNAT: its random pivots change the tree shape, not the
+      // (exact) nearest-neighbour answers.
+      auto p = std::make_shared<og::BITstar>(si);
+      p->setStopOnSolnImprovement(true);
+      p->setRewireFactor(settings_.rewire_factor);
+      p->setSamplesPerBatch(static_cast<unsigned>(settings_.samples_per_batch));
+      rm->planner = p;
+    } else {
+      auto p = std::make_shared<SeededKPIECE1>(si);
+      p->seed(ps);
+      p->setGoalBias(settings_.goal_bias);
+      p->setBorderFraction(settings_.border_fraction);
+      if (settings_.range_rad > 0) p->setRange(settings_.range_rad);
+      rm->planner = p;
+    }
+    roadmap_ = std::move(rm);
+  } else {
+    // A new query on the kept roadmap.
+    roadmap_->query->allow = problem.allow;
+    roadmap_->query->chart = chart;
+    static_cast<SteppedPRM&>(*roadmap_->planner).seed(seed32(query_seed, "ompl/planner"));
+  }
+  Roadmap& rm = *roadmap_;
+  ++rm.queries;
+  const double construction_before =
+      algorithm_ == "prm" ? static_cast<SteppedPRM&>(*rm.planner).construction_time_s : 0.0;
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(rm.si);
+  {
+    ob::ScopedState<> start(rm.space);
+    write_state(chart, chart.to_y(q0), start.get());
+    pdef->addStartState(start);
+  }
+  pdef->setGoal(std::make_shared<IkGoalRegion>(
+      rm.si, problem, chart, goal_q, psi_goal_lo, psi_goal_hi,
+      // BIT*'s informed sampler builds one subset per
+      // goal sample up front.
+      algorithm_ == "bitstar" ? 8u : 256u, seed32(query_seed, "ompl/goal")));
+  auto objective = std::make_shared<ob::PathLengthOptimizationObjective>(rm.si);
+  pdef->setOptimizationObjective(objective);
+  if (algorithm_ != "rrtstar" && algorithm_ != "bitstar") {
+    objective->setCostThreshold(objective->infiniteCost());  // the first solution will do
+  }
+  bool have_solution = false;
+  pdef->setIntermediateSolutionCallback([&](const ob::Planner*,
+                                            const std::vector<const ob::State*>&,
+                                            const ob::Cost&) { have_solution = true; });
+  rm.planner->setProblemDefinition(pdef);
+  rm.planner->setup();
+
+  uint64_t evaluations = 0;
+  const double limit = problem.limits.time_limit_s;
+  const int rrtstar_iterations = settings_.iterations;
+  const bool is_rrtstar = algorithm_ == "rrtstar";
+  const ob::PlannerTerminationCondition ptc([&] {
+    ++evaluations;
+    if (elapsed() >= limit) return true;
+    return is_rrtstar && have_solution && evaluations >= static_cast<uint64_t>(rrtstar_iterations);
+  });
+  ob::PlannerStatus status;
+  try {
+    status = rm.planner->solve(ptc);
+  } catch (const ompl::Exception& e) {
+    return fail(PlannerStatus::kCrash, std::string("OMPL: ") + e.what());
+  }
+  PlanResult result;
+  {
+    ob::PlannerData data(rm.si);
+    rm.planner->getPlannerData(data);
+    result.stats.graph_states = data.numVertices();
+  }
+  result.stats.iterations = evaluations;
+  const double search_s = elapsed();
+  std::ostringstream info;
+  if (algorithm_ == "prm") {
+    const double construction =
+        static_cast<SteppedPRM&>(*rm.planner).construction_time_s - construction_before;
+    info << "roadmap " << (reuse ? "reused" : "new") << " (query " << rm.queries
+         << "), construction time " << fmt(construction) << " s, query time "
+         << fmt(search_s - construction) << " s; ";
+  }
+  if (status != ob::PlannerStatus::EXACT_SOLUTION || !pdef->hasExactSolution()) {
+    rm.planner->clearQuery();
+    if (algorithm_ != "prm") roadmap_.reset();
+    const bool timed_out = elapsed() >= limit;
+    PlanResult r = fail(
+        timed_out ? PlannerStatus::kTimeout : PlannerStatus::kNoSolution,
+        info.str() + (timed_out ? "no exact solution within the time limit of " + fmt(limit) + " s"
+                                : std::string("OMPL: ") + status.asString()));
+    r.stats.graph_states = result.stats.graph_states;
+    r.stats.iterations = evaluations;
+    return r;
+  }
+
+  auto path = std::static_pointer_cast<og::PathGeometric>(pdef->getSolutionPath());
+  og::PathGeometric geometric = *path;
+  const double raw_length = geometric.length();
+  const size_t raw_states = geometric.getStateCount();
+  if (settings_.simplify) {
+    const auto t0 = Clock::now();
+    SeededSimplifier simplifier(rm.si, seed32(query_seed, "ompl/simplify"));
+    simplifier.reduceVertices(geometric);
+    simplifier.shortcutPath(geometric);
+    simplifier.reduceVertices(geometric);
+    info << "simplified length " << fmt(geometric.length()) << " (raw " << fmt(raw_length)
+         << "), simplified states " << geometric.getStateCount() << " (raw " << raw_states
+         << "), simplification time "
+         << fmt(std::chrono::duration<double>(Clock::now() - t0).count()) << " s";
+  } else {
+    info << "length " << fmt(raw_length) << ", states " << raw_states;
+  }
+
+  std::vector<Eigen::Vector4d> waypoints;
+  for (size_t i = 0; i < geometric.getStateCount(); ++i) {
+    waypoints.push_back(chart.to_q(read_state(chart, geometric.getState(i))));
+  }
+  rm.planner->clearQuery();
+  if (algorithm_ != "prm") roadmap_.reset();
+  waypoints.front() = q0;  // exact start (the chart round trip may differ in the last bit)
+  // Independent check of what is returned (the projected space validates geodesics at its own
+  // step; on the linear manifold they are these straight segments).
+  for (size_t i = 0; i + 1 < waypoints.size(); ++i) {
+    if (!problem.world.is_motion_valid(waypoints[i], waypoints[i + 1],
+                                       settings_.check_resolution_rad, problem.allow)) {
+      return fail(PlannerStatus::kNoSolution,
+                  "the planned path fails the segment check between way-points " +
+                      std::to_string(i) + " and " + std::to_string(i + 1));
+    }
+  }
+  TimeParameterizationSettings timing;
+  timing.acceleration_limit_rad_s2 = settings_.acceleration_limit_rad_s2;
+  timing.velocity_scale = settings_.velocity_scale;
+  timing.sample_dt_s = settings_.sample_dt_s;
+  result.path = time_parameterize(waypoints, robot, timing);
+  result.status = PlannerStatus::kExactSolution;
+  result.message = info.str();
+  return finish(std::move(result));
+}
+
+}  // namespace backhoe

@@ -1,0 +1,166 @@
+// OMPL baselines: success rate over seeds on an easy phase, the bucket-angle band kept densely
+// by both constrained manifolds, PRM roadmap reuse, and determinism per seed.
+#include "planners/ompl/ompl_planner.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/collision/fcl_scene_world.h"
+#include "core/scene/scene_mesh.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kDeg = M_PI / 180.0;
+
+class OmplPlannerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Terrain terrain;
+    terrain.origin_xy = Eigen::Vector2d(-15, -15);
+    terrain.size_xy = Eigen::Vector2d(30, 30);
+    terrain.resolution_m = 0.5;
+    TriangleMesh ground = terrain_mesh(terrain);
+    ground.name = "terrain";
+    ground.category = "terrain";
+    Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+    // A wall between start and goal, so the swing must go over or around it.
+    X_WO.translation() = Eigen::Vector3d(5.0, 4.0, 1.0);
+    TriangleMesh wall = box_mesh(Eigen::Vector3d(1.0, 1.0, 2.0), X_WO);
+    wall.name = "wall";
+    wall.category = "box";
+    meshes_ = {ground, wall};
+    world_ = std::make_unique<FclSceneWorld>(robot_, Eigen::Isometry3d::Identity(), meshes_);
+  }
+
+  PlanningProblem problem(const Eigen::Vector4d& goal_q, uint64_t seed) const {
+    Goal goal;
+    goal.pose = robot_.task_pose(goal_q);
+    PlanningProblem p(robot_, *world_, JointState{start_}, goal);
+    p.limits.time_limit_s = 5.0;
+    p.seed = seed;
+    p.phase = "carry";
+    return p;
+  }
+
+  // A loaded carry keeping psi within 5 deg of the start's psi.
+  PlanningProblem loaded_problem(uint64_t seed) const {
+    PlanningProblem p = problem(carry_goal_, seed);
+    p.loaded = true;
+    BucketAngleBand band;
+    band.psi_ref_rad = robot_.task_pose(start_).psi;
+    band.tolerance_rad = 5 * kDeg;
+    p.constraints.bucket_angle = band;
+    return p;
+  }
+
+  double psi(const Eigen::Vector4d& q) const {
+    return robot_.psi_offset() + robot_.psi_coefficients().dot(q);
+  }
+
+  const Backhoe robot_ =
+      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  std::vector<TriangleMesh> meshes_;
+  std::unique_ptr<FclSceneWorld> world_;
+  const Eigen::Vector4d start_{0.0, 30 * kDeg, 90 * kDeg, 30 * kDeg};
+  const Eigen::Vector4d easy_goal_{1.2, 35 * kDeg, 80 * kDeg, 25 * kDeg};
+  // Same psi as the start (boom - stick - bucket unchanged), swung past the wall.
+  const Eigen::Vector4d carry_goal_{1.4, 40 * kDeg, 95 * kDeg, 35 * kDeg};
+};
+
+TEST_F(OmplPlannerTest, BaselinesSucceedOnAnEasyPhaseOverTwentySeeds) {
+  for (const char* algorithm : {"rrt", "rrtconnect", "prm"}) {
+    OmplPlanner planner(algorithm, false);
+    int solved_count = 0;
+    for (uint64_t seed = 1; seed <= 20; ++seed) {
+      planner.clear();
+      const PlanResult r = planner.solve(problem(easy_goal_, seed));
+      if (r.status == PlannerStatus::kExactSolution) ++solved_count;
+    }
+    EXPECT_GE(solved_count, 19) << algorithm;
+  }
+}
+
+TEST_F(OmplPlannerTest, ConstrainedPathsStayInsideTheBandWhenCheckedDensely) {
+  for (const char* algorithm : {"rrtconnect", "rrt", "prm"}) {
+    for (const char* manifold : {"exact", "projected"}) {
+      OmplPlanner planner(algorithm, true);
+      planner.params().set("manifold", manifold);
+      const PlanningProblem p = loaded_problem(7);
+      const BucketAngleBand& band = *p.constraints.bucket_angle;
+      const PlanResult r = planner.solve(p);
+      ASSERT_EQ(r.status, PlannerStatus::kExactSolution)
+          << algorithm << "/" << manifold << ": " << r.message;
+      EXPECT_THAT(r.message, HasSubstr("simplified length"));
+      // The band densely (collision validity is resolution-limited: the conformance suite
+      // checks it at its own step).
+      const Trajectory dense = r.path.resample(0.002);
+      double worst = 0.0;
+      for (int i = 0; i < dense.size(); ++i) {
+        const Eigen::Vector4d q = dense.ys().row(i).transpose();
+        worst = std::max(worst, band.violation(psi(q)));
+      }
+      EXPECT_LE(worst, 1e-6) << algorithm << "/" << manifold;
+      const Eigen::Vector4d end = r.path.ys().row(r.path.size() - 1).transpose();
+      EXPECT_TRUE(p.goal.satisfied_by(robot_, end)) << algorithm << "/" << manifold;
+    }
+  }
+}
+
+TEST_F(OmplPlannerTest, ConstrainedVariantRejectsAStartOutsideTheBand) {
+  OmplPlanner planner("rrtconnect", true);
+  PlanningProblem p = loaded_problem(3);
+  p.constraints.bucket_angle->psi_ref_rad += 20 * kDeg;
+  const PlanResult r = planner.solve(p);
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidStart);
+  EXPECT_THAT(r.message, HasSubstr("outside the bucket-angle band"));
+}
+
+TEST_F(OmplPlannerTest, UnloadedConstrainedVariantPlansAsTheUnconstrainedOne) {
+  OmplPlanner constrained("rrtconnect", true), plain("rrtconnect", false);
+  PlanningProblem p = loaded_problem(5);
+  p.loaded = false;
+  const PlanResult a = constrained.solve(p), b = plain.solve(p);
+  ASSERT_EQ(a.status, PlannerStatus::kExactSolution);
+  EXPECT_EQ(a.path.ys(), b.path.ys());
+}
+
+TEST_F(OmplPlannerTest, PrmKeepsItsRoadmapAcrossQueriesUntilCleared) {
+  OmplPlanner planner("prm", false);
+  const PlanResult first = planner.solve(problem(easy_goal_, 1));
+  ASSERT_EQ(first.status, PlannerStatus::kExactSolution) << first.message;
+  EXPECT_THAT(first.message, HasSubstr("roadmap new"));
+  EXPECT_THAT(first.message, HasSubstr("construction time"));
+  const PlanResult second = planner.solve(problem(carry_goal_, 2));
+  ASSERT_EQ(second.status, PlannerStatus::kExactSolution) << second.message;
+  EXPECT_THAT(second.message, HasSubstr("roadmap reused (query 2)"));
+  EXPECT_GE(second.stats.graph_states, first.stats.graph_states);
+  planner.clear();
+  const PlanResult third = planner.solve(problem(easy_goal_, 1));
+  EXPECT_THAT(third.message, HasSubstr("roadmap new"));
+  EXPECT_EQ(third.path.ys(), first.path.ys()) << "after clear() the first query repeats";
+}
+
+TEST_F(OmplPlannerTest, DifferentSeedsGiveDifferentPathsAndTheSameSeedTheSamePath) {
+  OmplPlanner planner("rrtconnect", false);
+  planner.params().set("simplify", "0");
+  const PlanResult a = planner.solve(problem(carry_goal_, 11));
+  const PlanResult b = planner.solve(problem(carry_goal_, 11));
+  const PlanResult c = planner.solve(problem(carry_goal_, 12));
+  ASSERT_EQ(a.status, PlannerStatus::kExactSolution);
+  ASSERT_EQ(c.status, PlannerStatus::kExactSolution);
+  EXPECT_EQ(a.path.ys(), b.path.ys());
+  EXPECT_NE(a.path.ys(), c.path.ys());
+}
+
+TEST(OmplPlannerNames, UnknownAlgorithmIsRejected) {
+  EXPECT_THROW(OmplPlanner("rrt-magic", false), std::invalid_argument);
+  EXPECT_EQ(OmplPlanner("kpiece", true).name(), "kpiece-constrained");
+}
+
+}  // namespace
+}  // namespace backhoe
