@@ -57,10 +57,13 @@ std::vector<VoxelKey> surface_voxels(const std::vector<TriangleMesh>& meshes, do
                                 " m, expected a positive length");
   }
   std::vector<VoxelKey> keys;
-  // A face lying exactly on a voxel boundary (a truck floor at 1.6 m on a 0.1 m grid) touches
-  // the voxels on both sides; without a tolerance rounding drops it from both.
+  // Voxels are half-open, [k res, (k + 1) res), as OctoMap keys points: a face lying exactly
+  // on a boundary (a truck floor at 1.6 m on a 0.1 m grid) belongs to the voxel above it. A
+  // closed box shifted down by a hair gives that, and keeps rounding (1.6 / 0.1 is not exact)
+  // from dropping the face from both voxels.
   const double eps = 1e-9 * resolution_m;
-  const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * resolution_m + eps);
+  const Eigen::Vector3d half = Eigen::Vector3d::Constant(0.5 * resolution_m);
+  const Eigen::Vector3d shift = Eigen::Vector3d::Constant(eps);
   for (const TriangleMesh& mesh : meshes) {
     for (const Eigen::Vector3i& t : mesh.triangles) {
       const Eigen::Vector3d& a = mesh.vertices[t(0)];
@@ -72,7 +75,7 @@ std::vector<VoxelKey> surface_voxels(const std::vector<TriangleMesh>& meshes, do
         for (int y = lo.y(); y <= hi.y(); ++y) {
           for (int z = lo.z(); z <= hi.z(); ++z) {
             const VoxelKey key(x, y, z);
-            if (triangle_box_overlap(voxel_center(key, resolution_m), half, a, b, c)) {
+            if (triangle_box_overlap(voxel_center(key, resolution_m) - shift, half, a, b, c)) {
               keys.push_back(key);
             }
           }

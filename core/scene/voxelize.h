@@ -19,8 +19,8 @@ VoxelKey voxel_key(const Eigen::Vector3d& p_W, double resolution_m);
 /// Centre of a voxel.
 Eigen::Vector3d voxel_center(const VoxelKey& key, double resolution_m);
 
-/// Keys of every voxel that a triangle of `meshes` passes through, sorted and unique; a face
-/// lying on a voxel boundary marks the voxels on both sides.
+/// Keys of every voxel that a triangle of `meshes` passes through, sorted and unique. Voxels
+/// are half-open like OctoMap's keys: a face lying on a boundary belongs to the voxel above.
 /// Exact for each triangle (a separating-axis triangle-box test on the candidate voxels of its
 /// bounding box). Throws std::invalid_argument for a resolution that is not positive and finite.
 std::vector<VoxelKey> surface_voxels(const std::vector<TriangleMesh>& meshes, double resolution_m);

@@ -19,14 +19,15 @@ TEST(Voxelize, OffsetUnitBoxHasItsShellOfVoxels) {
   }
 }
 
-TEST(Voxelize, FaceOnAVoxelBoundaryMarksBothSides) {
+TEST(Voxelize, FaceOnAVoxelBoundaryBelongsToTheVoxelAbove) {
   // A 2 x 2 m floor at z = 1.6 m on a 0.1 m grid: 1.6 / 0.1 is not exact in floating point.
   TriangleMesh floor;
   floor.vertices = {{0.05, 0.05, 1.6}, {1.95, 0.05, 1.6}, {1.95, 1.95, 1.6}, {0.05, 1.95, 1.6}};
   floor.triangles = {{0, 1, 2}, {0, 2, 3}};
   const auto keys = surface_voxels({floor}, 0.1);
-  EXPECT_EQ(keys.size(), 2u * 20u * 20u);
-  for (const VoxelKey& k : keys) EXPECT_TRUE(k.z() == 15 || k.z() == 16) << k.transpose();
+  EXPECT_EQ(keys.size(), 20u * 20u);
+  for (const VoxelKey& k : keys) EXPECT_EQ(k.z(), 16) << k.transpose();
+  EXPECT_EQ(voxel_key(floor.vertices[0], 0.1).z(), 16) << "the same voxel a point there keys to";
 }
 
 TEST(Voxelize, KeysFollowOctomapsGrid) {
