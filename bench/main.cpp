@@ -152,6 +152,11 @@ int main(int argc, char** argv) {
   run->add_option("--time-limit", run_options.time_limit_s, "Planning time limit per phase [s]")
       ->check(CLI::NonNegativeNumber);
   run->add_option("--param", params, "Planner parameter NAME=VALUE (repeatable)");
+  run->add_option("--backend", run_options.backend,
+                  "Collision backend to plan on: exact, fast or octree (map backends use a map "
+                  "voxelised from the scene); paths are always checked on the exact scene");
+  run->add_option("--map-resolution", run_options.map_resolution_m,
+                  "Voxel size of the map backends [m]");
 
   DemoGenerateOptions demo_options;
   auto* demo = app.add_subcommand("demo", "Demonstrations for the DMP skills");

@@ -12,7 +12,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
+#include "core/collision/octree_world.h"
+#include "core/collision/voxel_map.h"
 #include "core/constraints/constraint_set.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
@@ -109,6 +112,14 @@ TrialSummary run_trial(const RunOptions& options) {
     throw std::invalid_argument("--time-limit " + std::to_string(options.time_limit_s) +
                                 ": expected a finite number of seconds >= 0");
   }
+  if (options.backend != "exact" && options.backend != "fast" && options.backend != "octree") {
+    throw std::invalid_argument("--backend '" + options.backend +
+                                "': expected exact, fast or octree");
+  }
+  if (!(options.map_resolution_m > 0.0) || !std::isfinite(options.map_resolution_m)) {
+    throw std::invalid_argument("--map-resolution " + std::to_string(options.map_resolution_m) +
+                                ": expected a positive length in metres");
+  }
   const fs::path out_dir(options.out_dir);
   std::error_code ec;
   fs::create_directories(out_dir, ec);
@@ -121,8 +132,20 @@ TrialSummary run_trial(const RunOptions& options) {
                planner->name(), options.seed);
   const auto t_world = std::chrono::steady_clock::now();
   const FclSceneWorld world(robot, scene);
-  spdlog::info("exact collision world built in {:.3f} s",
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_world).count());
+  std::unique_ptr<CollisionWorld> map_world;
+  if (options.backend == "fast" || options.backend == "octree") {
+    const VoxelMap map = oracle_voxel_map(scene, options.map_resolution_m);
+    if (options.backend == "fast") {
+      map_world = std::make_unique<FastWorld>(robot, scene.robot.X_WB, map);
+    } else {
+      map_world = std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map);
+    }
+  }
+  const CollisionWorld& planning_world =
+      map_world ? *map_world : static_cast<const CollisionWorld&>(world);
+  spdlog::info("collision worlds built in {:.3f} s; planning on '{}'",
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_world).count(),
+               planning_world.name());
 
   json phases = json::array();
   Trajectory joined;
@@ -148,7 +171,8 @@ TrialSummary run_trial(const RunOptions& options) {
       table << "| " << phase.spec.name << " | not attempted | | | | | | | |\n";
       continue;
     }
-    const PlanningProblem problem = sequencer.make_problem(i, world, q, limits, options.seed);
+    const PlanningProblem problem =
+        sequencer.make_problem(i, planning_world, q, limits, options.seed);
     planner->clear();
     PlanResult result = planner->solve(problem);
     total_planning_s += result.stats.planning_time_s;
@@ -228,7 +252,8 @@ TrialSummary run_trial(const RunOptions& options) {
       {"robot", {{"name", robot.name()}, {"file", robot.source()}}},
       {"task", sequencer.task_name()},
       {"planner", {{"name", planner->name()}, {"params", params}}},
-      {"collision_backend", world.name()},
+      {"collision_backend", planning_world.name()},
+      {"map_resolution_m", map_world ? options.map_resolution_m : 0.0},
       {"seed", options.seed},
       {"time_limit_s", options.time_limit_s},
       {"solved", summary.solved},
@@ -244,7 +269,8 @@ TrialSummary run_trial(const RunOptions& options) {
   }
   std::ostringstream report;
   report << "# " << scene.name << " / " << sequencer.task_name() << " with " << planner->name()
-         << "\n\nseed " << options.seed << ", collision backend " << world.name() << ", time limit "
+         << "\n\nseed " << options.seed << ", planning on collision backend "
+         << planning_world.name() << " (checked on the exact scene), time limit "
          << options.time_limit_s << " s per phase\n\n"
          << table.str() << "\nsolved: " << (summary.solved ? "yes" : "no")
          << ", path collision free: " << (summary.path_valid ? "yes" : "no")

@@ -19,6 +19,12 @@ struct RunOptions {
   double time_limit_s = 10.0;
   std::vector<std::pair<std::string, std::string>> params;
   double check_dt_s = 0.01;  ///< sample period of the independent path check
+  /// Collision backend the planners plan against: "exact" (FCL on the scene meshes), "fast"
+  /// (spheres against a distance field) or "octree" (fcl::OcTree); the map backends use an
+  /// oracle map voxelised from the scene at `map_resolution_m` until perception feeds them.
+  /// The independent check and the constraint scores always use the exact scene.
+  std::string backend = "exact";
+  double map_resolution_m = 0.1;
 };
 
 struct TrialSummary {

@@ -75,6 +75,12 @@ TEST_F(Cli, BadInputGivesAMessageANonZeroExitAndNoResult) {
            " --task no_such_task",
        "no_such_task"},
       {"scene check /no/such/file.yaml", "/no/such/file.yaml"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --backend voxels",
+       "--backend 'voxels': expected exact, fast or octree"},
+      {"run --scene " + scene + " --planner interpolation --seed 1 --out " + out +
+           " --backend fast --map-resolution 0",
+       "--map-resolution 0"},
   };
   for (const Case& c : cases) {
     const Output o = run_cli(c.args);
