@@ -188,4 +188,36 @@ std::optional<PlanResult> check_start_and_goal(const PlanningProblem& problem,
   return std::nullopt;
 }
 
+SolveClock::SolveClock(const PlanningProblem& problem)
+    : problem_(problem),
+      begin_(std::chrono::steady_clock::now()),
+      checks_before_(problem.world.check_count()) {}
+
+double SolveClock::elapsed_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin_).count();
+}
+
+PlanResult SolveClock::finish(PlanResult result) const {
+  result.stats.planning_time_s = elapsed_s();
+  result.stats.collision_checks = problem_.world.check_count() - checks_before_;
+  return result;
+}
+
+PlanResult SolveClock::fail(PlannerStatus status, std::string message) const {
+  PlanResult r;
+  r.status = status;
+  r.message = std::move(message);
+  return finish(std::move(r));
+}
+
+std::optional<PlanResult> SolveClock::check_problem(Eigen::Vector4d* goal_q) const {
+  if (!(problem_.limits.time_limit_s > 0.0)) {
+    return fail(
+        PlannerStatus::kTimeout,
+        "time limit " + format_double(problem_.limits.time_limit_s) + " s leaves no time to plan");
+  }
+  if (auto bad = check_start_and_goal(problem_, goal_q)) return finish(std::move(*bad));
+  return std::nullopt;
+}
+
 }  // namespace backhoe

@@ -3,6 +3,7 @@
 /// The planner interface every planner implements, in OMPL's shape (a class per planner with
 /// solve / clear, typed string-keyed parameters with ranges, expected failure returned as a
 /// status and never thrown), with settings and results as plain value types in VAMP's manner.
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -148,5 +149,25 @@ class Planner {
 /// success fills `goal_q` with the goal's IK solution nearest the start.
 std::optional<PlanResult> check_start_and_goal(const PlanningProblem& problem,
                                                Eigen::Vector4d* goal_q);
+
+/// The bookkeeping every solve shares: the wall-clock time and the collision checks since it
+/// was made, written into a result's stats by finish().
+class SolveClock {
+ public:
+  explicit SolveClock(const PlanningProblem& problem);
+  double elapsed_s() const;
+  /// `result` with stats.planning_time_s and stats.collision_checks filled in.
+  PlanResult finish(PlanResult result) const;
+  /// A finished failure with the given status and reason.
+  PlanResult fail(PlannerStatus status, std::string message) const;
+  /// The shared checks of a problem, as finished results: kTimeout for a time limit that is not
+  /// positive, then check_start_and_goal. nullopt, with goal_q set, when the problem is fine.
+  std::optional<PlanResult> check_problem(Eigen::Vector4d* goal_q) const;
+
+ private:
+  const PlanningProblem& problem_;
+  std::chrono::steady_clock::time_point begin_;
+  uint64_t checks_before_ = 0;
+};
 
 }  // namespace backhoe

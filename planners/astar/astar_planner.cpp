@@ -289,30 +289,16 @@ AstarPlanner::AstarPlanner(bool constrained) : constrained_(constrained) {
 }
 
 PlanResult AstarPlanner::solve(const PlanningProblem& problem) {
-  const auto t_begin = Clock::now();
-  const uint64_t checks_before = problem.world.check_count();
-  const auto elapsed = [&] {
-    return std::chrono::duration<double>(Clock::now() - t_begin).count();
-  };
-  auto finish = [&](PlanResult r) {
-    r.stats.planning_time_s = elapsed();
-    r.stats.collision_checks = problem.world.check_count() - checks_before;
-    return r;
-  };
-  auto fail = [&](PlannerStatus status, std::string message) {
-    PlanResult r;
-    r.status = status;
-    r.message = std::move(message);
-    return finish(std::move(r));
+  const SolveClock clock(problem);
+  const auto elapsed = [&] { return clock.elapsed_s(); };
+  const auto finish = [&](PlanResult r) { return clock.finish(std::move(r)); };
+  const auto fail = [&](PlannerStatus status, std::string message) {
+    return clock.fail(status, std::move(message));
   };
   last_path_.clear();
   last_cost_ = 0.0;
-  if (!(problem.limits.time_limit_s > 0.0)) {
-    return fail(PlannerStatus::kTimeout,
-                "time limit " + fmt(problem.limits.time_limit_s) + " s leaves no time to plan");
-  }
   Eigen::Vector4d goal_q;
-  if (auto bad = check_start_and_goal(problem, &goal_q)) return finish(std::move(*bad));
+  if (auto bad = clock.check_problem(&goal_q)) return std::move(*bad);
   const Backhoe& robot = problem.robot;
   const Eigen::Vector4d& q0 = problem.start.q;
 

@@ -63,30 +63,15 @@ InterpolationPlanner::InterpolationPlanner() {
 }
 
 PlanResult InterpolationPlanner::solve(const PlanningProblem& problem) {
-  const auto t_begin = Clock::now();
-  const uint64_t checks_before = problem.world.check_count();
-  const auto elapsed = [&] {
-    return std::chrono::duration<double>(Clock::now() - t_begin).count();
+  const SolveClock clock(problem);
+  const auto elapsed = [&] { return clock.elapsed_s(); };
+  const auto finish = [&](PlanResult r) { return clock.finish(std::move(r)); };
+  const auto fail = [&](PlannerStatus status, std::string message) {
+    return clock.fail(status, std::move(message));
   };
-  auto finish = [&](PlanResult r) {
-    r.stats.planning_time_s = elapsed();
-    r.stats.collision_checks = problem.world.check_count() - checks_before;
-    return r;
-  };
-  auto fail = [&](PlannerStatus status, std::string message) {
-    PlanResult r;
-    r.status = status;
-    r.message = std::move(message);
-    return finish(std::move(r));
-  };
-  if (!(problem.limits.time_limit_s > 0.0)) {
-    return fail(
-        PlannerStatus::kTimeout,
-        "time limit " + std::to_string(problem.limits.time_limit_s) + " s leaves no time to plan");
-  }
   const Backhoe& robot = problem.robot;
   Eigen::Vector4d goal_q;
-  if (auto bad = check_start_and_goal(problem, &goal_q)) return finish(std::move(*bad));
+  if (auto bad = clock.check_problem(&goal_q)) return std::move(*bad);
 
   // Way-points: start, via points, goal; each with an IK solution continuing from the last.
   std::vector<Waypoint> waypoints;
