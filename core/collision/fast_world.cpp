@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/collision/link_shapes_fcl.h"
+
 namespace backhoe {
 namespace {
 
@@ -41,9 +43,7 @@ Pose3f to_pose3f(const Eigen::Isometry3d& X) {
 
 using LinkPoses3f = std::array<Pose3f, kNumLinks>;
 
-bool adjacent(LinkId a, LinkId b) {
-  return std::abs(static_cast<int>(a) - static_cast<int>(b)) <= 1;
-}
+using collision_internal::adjacent;
 
 float dist2(const float* a, const float* b) {
   const float dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];

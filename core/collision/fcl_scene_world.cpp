@@ -6,40 +6,15 @@
 #include <limits>
 #include <sstream>
 
+#include "core/collision/link_shapes_fcl.h"
+
 namespace backhoe {
 namespace {
 
-using Geometry = std::shared_ptr<fcl::CollisionGeometryd>;
-
-Geometry make_shape(const LinkShape& shape) {
-  switch (shape.type) {
-    case LinkShape::Type::kBox:
-      return std::make_shared<fcl::Boxd>(shape.size.x(), shape.size.y(), shape.size.z());
-    case LinkShape::Type::kCylinder:
-      return std::make_shared<fcl::Cylinderd>(shape.size.x(), shape.size.y());
-    case LinkShape::Type::kSphere:
-      return std::make_shared<fcl::Sphered>(shape.size.x());
-  }
-  return nullptr;
-}
-
-// Radius of a sphere about the shape frame's origin that contains the shape, for the cheap
-// broad-phase test below.
-double bounding_radius(const LinkShape& shape) {
-  switch (shape.type) {
-    case LinkShape::Type::kBox:
-      return 0.5 * shape.size.norm();
-    case LinkShape::Type::kCylinder:
-      return std::hypot(shape.size.x(), 0.5 * shape.size.y());
-    case LinkShape::Type::kSphere:
-      return shape.size.x();
-  }
-  return 0.0;
-}
-
-bool adjacent(LinkId a, LinkId b) {
-  return std::abs(static_cast<int>(a) - static_cast<int>(b)) <= 1;
-}
+using collision_internal::adjacent;
+using collision_internal::bounding_radius;
+using collision_internal::Geometry;
+using collision_internal::make_shape;
 
 }  // namespace
 

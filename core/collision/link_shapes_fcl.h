@@ -1,0 +1,48 @@
+#pragma once
+// Internal to core/collision: the robot's link primitives as FCL geometry, shared by the
+// backends that go through FCL (exact scene, octree), and the link adjacency every backend
+// uses to skip the always-touching joint neighbours in self collision.
+#include <fcl/fcl.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+
+#include "core/robot/backhoe.h"
+
+namespace backhoe::collision_internal {
+
+using Geometry = std::shared_ptr<fcl::CollisionGeometryd>;
+
+inline Geometry make_shape(const LinkShape& shape) {
+  switch (shape.type) {
+    case LinkShape::Type::kBox:
+      return std::make_shared<fcl::Boxd>(shape.size.x(), shape.size.y(), shape.size.z());
+    case LinkShape::Type::kCylinder:
+      return std::make_shared<fcl::Cylinderd>(shape.size.x(), shape.size.y());
+    case LinkShape::Type::kSphere:
+      return std::make_shared<fcl::Sphered>(shape.size.x());
+  }
+  return nullptr;
+}
+
+/// Radius of a sphere about the shape frame's origin that contains the shape, for cheap
+/// broad-phase tests.
+inline double bounding_radius(const LinkShape& shape) {
+  switch (shape.type) {
+    case LinkShape::Type::kBox:
+      return 0.5 * shape.size.norm();
+    case LinkShape::Type::kCylinder:
+      return std::hypot(shape.size.x(), 0.5 * shape.size.y());
+    case LinkShape::Type::kSphere:
+      return shape.size.x();
+  }
+  return 0.0;
+}
+
+/// Links joined by one joint (or the same link): never tested against each other.
+inline bool adjacent(LinkId a, LinkId b) {
+  return std::abs(static_cast<int>(a) - static_cast<int>(b)) <= 1;
+}
+
+}  // namespace backhoe::collision_internal
