@@ -16,6 +16,12 @@ PACKAGES=(
   libembree-dev                    # perception: ray casting the scene for simulated sensors
   libompl-dev                      # sampling-based baselines (RRT, RRTConnect, PRM, ...)
   libboost-graph-dev               # A* on the joint lattice
+  libbullet-dev                    # execution harness: btMultiBody arm, particle soil
+  libsqlite3-dev sqlite3           # results database in OMPL's benchmark schema
+  libassimp-dev assimp-utils       # tests: exported meshes load in a real importer
+  python3-matplotlib               # report plots, run by /usr/bin/python3
+  chromium                         # tests: the report's 3D viewer in headless Chromium
+  clang libclang-rt-14-dev         # libFuzzer harnesses (tests/fuzz) and the sanitizer build
   nlohmann-json3-dev libcli11-dev libspdlog-dev  # JSON, command line, logging
   libgtest-dev libgmock-dev libbenchmark-dev     # tests and micro benchmarks
 )
