@@ -80,6 +80,10 @@ struct PlannerStats {
   uint64_t collision_checks = 0;
   uint64_t graph_states = 0;
   uint64_t iterations = 0;
+  /// Planner-specific per-run figures in OMPL's benchmark naming, "name TYPE" with TYPE one of
+  /// REAL, INTEGER, BOOLEAN (for example "roadmap construction time REAL", "simplified solution
+  /// length REAL"). The runner writes each into result.json, the .log and the database as is.
+  std::map<std::string, double> properties;
 };
 
 struct PlanResult {
