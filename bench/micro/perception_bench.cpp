@@ -181,27 +181,38 @@ void BM_Stage_OctomapInsert(benchmark::State& state) {
   MapSettings settings;
   settings.free_space_range_m = static_cast<double>(state.range(0));
   settings.free_ray_leaf_m = 0.01 * static_cast<double>(state.range(2));
-  size_t sensor = static_cast<size_t>(state.range(1));
-  for (auto _ : state) {
-    PerceptionMap map(settings);
-    for (size_t i = 0; i < reduced.size(); ++i) {
-      if (sensor >= reduced.size() || i == sensor) map.insert(reduced[i]);
-    }
-    benchmark::DoNotOptimize(map.num_leaf_nodes());
+  settings.batch_update = state.range(3) != 0;
+  const size_t sensor = static_cast<size_t>(state.range(1));
+  FusedCloud input;
+  for (size_t i = 0; i < reduced.size(); ++i) {
+    if (sensor >= reduced.size() || i == sensor) input.push_back(reduced[i]);
   }
-  state.counters["points_in"] = static_cast<double>(total_points(reduced));
+  InsertStats stats;
+  std::unique_ptr<PerceptionMap> map;
+  for (auto _ : state) {
+    state.PauseTiming();
+    map = std::make_unique<PerceptionMap>(settings);  // the previous map's teardown is not timed
+    state.ResumeTiming();
+    stats = map->insert(input);
+  }
+  state.counters["points_in"] = static_cast<double>(stats.points);
+  state.counters["free_rays"] = static_cast<double>(stats.free_rays);
+  state.counters["free_voxels"] = static_cast<double>(stats.free_voxels);
+  state.counters["occupied_voxels"] = static_cast<double>(stats.occupied_voxels);
 }
-// Args: free-space range [m] (-1: every ray to its end), sensor index (9: all), free-ray leaf [cm].
+// Args: free-space range [m] (-1: every ray to its end), sensor index (9: all), free-ray leaf
+// [cm], batch update (1) or one OcTree::updateNode per voxel (0).
 BENCHMARK(BM_Stage_OctomapInsert)
     ->Unit(benchmark::kMillisecond)
-    ->Args({-1, 9, 0})
-    ->Args({-1, 9, 30})
-    ->Args({12, 9, 20})
-    ->Args({12, 9, 30})
-    ->Args({12, 0, 30})
-    ->Args({12, 2, 30})
-    ->Args({12, 9, 50})
-    ->Args({8, 9, 30});
+    ->Args({-1, 9, 0, 1})
+    ->Args({-1, 9, 30, 1})
+    ->Args({12, 9, 20, 1})
+    ->Args({12, 9, 30, 0})
+    ->Args({12, 9, 30, 1})
+    ->Args({12, 0, 30, 1})
+    ->Args({12, 2, 30, 1})
+    ->Args({12, 9, 50, 1})
+    ->Args({8, 9, 30, 1});
 
 // --- whole frame and baseline ----------------------------------------------------------------
 

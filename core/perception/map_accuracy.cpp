@@ -63,15 +63,18 @@ MapAccuracy evaluate_map(const PerceptionMap& map, const std::vector<VoxelKey>& 
   for (const VoxelKey& k : truth) {
     ++acc.all.truth;
     ++(is_near(k) ? acc.near : acc.far).truth;
+    if (map.state_at(voxel_center(k, res)) != Occupancy::kUnknown) ++acc.observed.truth;
   }
   SelfFilter on_robot(robot, X_WB, 0.5 * std::sqrt(3.0) * res);
   on_robot.set_state(q);
   for (const VoxelKey& k : occupied) {
     AccuracyStats& region = is_near(k) ? acc.near : acc.far;
     ++acc.all.map_occupied;
+    ++acc.observed.map_occupied;
     ++region.map_occupied;
     if (truth_set.count(k)) {
       ++acc.all.true_positive;
+      ++acc.observed.true_positive;
       ++region.true_positive;
     }
     bool close = false;
@@ -84,6 +87,7 @@ MapAccuracy evaluate_map(const PerceptionMap& map, const std::vector<VoxelKey>& 
     }
     if (close) {
       ++acc.all.near_positive;
+      ++acc.observed.near_positive;
       ++region.near_positive;
     }
     if (on_robot.on_robot(voxel_center(k, res).cast<float>())) ++acc.robot_leak_voxels;

@@ -37,6 +37,10 @@ struct MapAccuracy {
   AccuracyStats all;
   AccuracyStats near;  ///< voxels within the stereo camera's max range of its origin
   AccuracyStats far;   ///< the rest (lasers only)
+  /// Restricted to what the sensors observed: truth voxels the map knows (free or occupied, not
+  /// unknown), against every occupied map voxel. Separates accuracy from coverage: one frame sees a
+  /// fraction of the site, and `all` counts every unseen surface voxel as a miss.
+  AccuracyStats observed;
   size_t robot_leak_voxels =
       0;                ///< occupied voxels whose centre lies on the robot (self-filter misses)
   size_t bt_bytes = 0;  ///< pruned binary .bt size

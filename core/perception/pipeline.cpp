@@ -8,9 +8,12 @@
 #include <pcl/point_types.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <unordered_set>
@@ -49,6 +52,77 @@ octomap::Pointcloud to_octomap(const SensorCloud& cloud) {
 
 bool valid_origin(const SensorCloud& cloud) { return cloud.origin_W.allFinite(); }
 
+// OctoMap's OcTree plus one batch operation. OcTree::updateNode descends from the root for every
+// key (16 levels, a cache miss at most of them); a frame updates ~10^5 voxels, and those
+// descents were most of the insertion time. update_leaves applies the same updates walking the
+// tree once: it keeps the path of the previous key and each key descends only from the deepest
+// node the two share (consecutive voxels along a ray share all but the last levels or so).
+class BatchOcTree : public octomap::OcTree {
+ public:
+  explicit BatchOcTree(double resolution_m) : octomap::OcTree(resolution_m) {}
+
+  /// For every key in order, exactly what updateNode(key, log_odds, lazy_eval = true) does:
+  /// OctoMap's early abort when the leaf (or the pruned node holding it) is already clamped in
+  /// the update's direction, expansion of pruned nodes, creation of missing nodes, then the
+  /// clamped log-odds update of the leaf. Inner nodes are left for updateInnerOccupancy.
+  void update_leaves(const std::vector<octomap::OcTreeKey>& keys, float log_odds) {
+    if (keys.empty()) return;
+    const unsigned depth = tree_depth;
+    bool root_created = false;
+    if (!root) {
+      root = new octomap::OcTreeNode();
+      ++tree_size;
+      root_created = true;
+    }
+    auto no_change = [&](const octomap::OcTreeNode* n) {
+      return (log_odds >= 0 && n->getLogOdds() >= clamping_thres_max) ||
+             (log_odds <= 0 && n->getLogOdds() <= clamping_thres_min);
+    };
+    std::array<octomap::OcTreeNode*, 17> path{};
+    path[0] = root;
+    unsigned valid = 0;  // path[0..valid] lie on the previous key's path
+    for (size_t i = 0; i < keys.size(); ++i) {
+      const octomap::OcTreeKey& k = keys[i];
+      unsigned d = 0;
+      if (i > 0) {
+        const octomap::OcTreeKey& p = keys[i - 1];
+        const unsigned diff = static_cast<unsigned>((k[0] ^ p[0]) | (k[1] ^ p[1]) | (k[2] ^ p[2]));
+        // The child index at depth d is bit (depth - 1 - d) of each coordinate: the paths agree
+        // down to the depth above the highest differing bit.
+        const unsigned shared =
+            diff == 0 ? depth : depth - 1 - static_cast<unsigned>(31 - __builtin_clz(diff));
+        d = std::min(shared, valid);
+      }
+      octomap::OcTreeNode* node = path[d];
+      bool just_created = i == 0 && root_created;
+      bool aborted = false;
+      for (; d < depth; ++d) {
+        const unsigned pos = octomap::computeChildIdx(k, static_cast<int>(depth - 1 - d));
+        if (!nodeChildExists(node, pos)) {
+          if (!nodeHasChildren(node) && !just_created) {
+            // A pruned node holds this voxel: OctoMap's early abort, or expand it.
+            if (no_change(node)) {
+              aborted = true;
+              break;
+            }
+            expandNode(node);
+            just_created = false;
+          } else {
+            createNodeChild(node, pos);
+            just_created = true;
+          }
+        } else {
+          just_created = false;
+        }
+        node = getNodeChild(node, pos);
+        path[d + 1] = node;
+      }
+      valid = d;
+      if (!aborted && !no_change(node)) updateNodeLogOdds(node, log_odds);
+    }
+  }
+};
+
 pcl::PointCloud<pcl::PointXYZ> to_pcl(const FusedCloud& cloud) {
   pcl::PointCloud<pcl::PointXYZ> out;
   for (const SensorCloud& c : cloud) {
@@ -71,7 +145,8 @@ PerceptionMap::PerceptionMap(const MapSettings& s) {
       throw std::invalid_argument("map probability " + fmt(p) + ", expected a value in (0, 1)");
     }
   }
-  tree_ = std::make_unique<octomap::OcTree>(s.resolution_m);
+  tree_ = std::make_unique<BatchOcTree>(s.resolution_m);
+  batch_update_ = s.batch_update;
   tree_->setProbHit(s.prob_hit);
   tree_->setProbMiss(s.prob_miss);
   tree_->setClampingThresMin(s.clamp_min);
@@ -92,18 +167,33 @@ PerceptionMap::~PerceptionMap() = default;
 PerceptionMap::PerceptionMap(PerceptionMap&&) noexcept = default;
 PerceptionMap& PerceptionMap::operator=(PerceptionMap&&) noexcept = default;
 
-void PerceptionMap::insert(const SensorCloud& cloud) {
-  if (cloud.points_W.empty() || !valid_origin(cloud)) return;
+InsertStats PerceptionMap::insert(const SensorCloud& cloud) {
+  const InsertStats stats = insert_leaves(cloud);
+  tree_->updateInnerOccupancy();
+  return stats;
+}
+
+InsertStats PerceptionMap::insert(const FusedCloud& clouds) {
+  InsertStats stats;
+  for (const SensorCloud& c : clouds) stats += insert_leaves(c);
+  tree_->updateInnerOccupancy();
+  return stats;
+}
+
+InsertStats PerceptionMap::insert_leaves(const SensorCloud& cloud) {
+  InsertStats stats;
+  if ((cloud.points_W.empty() && cloud.free_ends_W.empty()) || !valid_origin(cloud)) return stats;
   const octomap::point3d origin(static_cast<float>(cloud.origin_W.x()),
                                 static_cast<float>(cloud.origin_W.y()),
                                 static_cast<float>(cloud.origin_W.z()));
   octomap::OcTreeKey origin_key;
-  if (!tree_->coordToKeyChecked(origin, origin_key)) return;
+  if (!tree_->coordToKeyChecked(origin, origin_key)) return stats;
   const double max_range = cloud.max_range_m;
   const double free_range = free_space_range_m_;
   const double inv_leaf = free_ray_leaf_m_ > 0.0 ? 1.0 / free_ray_leaf_m_ : 0.0;
 
-  // First pass: the end voxels (occupied, once each) and the end of each free-space ray.
+  // First pass: the end voxels (occupied, once each, in the cloud's order) and the end of each
+  // free-space ray.
   struct CellHash {
     size_t operator()(const Eigen::Vector3i& k) const {
       return static_cast<size_t>(k.x()) * 73856093u ^ static_cast<size_t>(k.y()) * 19349663u ^
@@ -111,9 +201,11 @@ void PerceptionMap::insert(const SensorCloud& cloud) {
     }
   };
   std::unordered_set<Eigen::Vector3i, CellHash> ray_cells;
-  octomap::KeySet occupied_cells;
+  octomap::KeySet occupied_set;
+  std::vector<octomap::OcTreeKey> occupied_cells;
   std::vector<octomap::point3d> ray_ends;
   ray_ends.reserve(cloud.points_W.size());
+  occupied_cells.reserve(cloud.points_W.size());
   octomap::OcTreeKey lo = origin_key, hi = origin_key;
   auto grow = [&](const octomap::OcTreeKey& k) {
     for (int i = 0; i < 3; ++i) {
@@ -121,17 +213,24 @@ void PerceptionMap::insert(const SensorCloud& cloud) {
       hi[i] = std::max(hi[i], k[i]);
     }
   };
-  for (const Eigen::Vector3f& p_W : cloud.points_W) {
+  const size_t n_points = cloud.points_W.size();
+  for (size_t i = 0; i < n_points + cloud.free_ends_W.size(); ++i) {
+    const bool free_only = i >= n_points;
+    const Eigen::Vector3f& p_W = free_only ? cloud.free_ends_W[i - n_points] : cloud.points_W[i];
     if (!p_W.allFinite()) continue;
+    ++stats.points;
     const octomap::point3d p(p_W.x(), p_W.y(), p_W.z());
     const octomap::point3d d = p - origin;
     const double len = d.norm();
     octomap::point3d ray_end = p;
     if (max_range > 0.0 && len > max_range) {
       ray_end = origin + d * static_cast<float>(max_range / len);
-    } else {
+    } else if (!free_only) {
       octomap::OcTreeKey key;
-      if (tree_->coordToKeyChecked(p, key) && !occupied_cells.insert(key).second) continue;
+      if (tree_->coordToKeyChecked(p, key)) {
+        if (!occupied_set.insert(key).second) continue;
+        occupied_cells.push_back(key);
+      }
     }
     if (free_range >= 0.0 && (ray_end - origin).norm() > free_range) {
       ray_end = origin + d * static_cast<float>(free_range / len);
@@ -147,9 +246,11 @@ void PerceptionMap::insert(const SensorCloud& cloud) {
     grow(end_key);
     ray_ends.push_back(ray_end);
   }
-  // Second pass: the free voxels of every ray, each once. A bit grid over the rays' bounding box
-  // replaces OctoMap's hash set for the de-duplication (rays near the sensor share most voxels,
-  // and hashing every step dominated the time).
+  // Second pass: the free voxels of every ray, each once, in ray order. A bit grid over the
+  // rays' bounding box replaces OctoMap's hash set for the de-duplication (rays near the sensor
+  // share most voxels, and hashing every step dominated the time). The occupied voxels inside
+  // the box are marked seen first: an end voxel of one ray is not freed by another ray of the
+  // same scan (OctoMap's rule).
   // A margin: the ray traversal may step one voxel past the box of its end points.
   constexpr int kMargin = 2;
   int box_lo[3], box_n[3];
@@ -159,28 +260,43 @@ void PerceptionMap::insert(const SensorCloud& cloud) {
   }
   const size_t nx = static_cast<size_t>(box_n[0]), ny = static_cast<size_t>(box_n[1]);
   std::vector<bool> seen(nx * ny * static_cast<size_t>(box_n[2]), false);
+  auto cell_index = [&](const octomap::OcTreeKey& k, size_t& index) {
+    const int x = k[0] - box_lo[0], y = k[1] - box_lo[1], z = k[2] - box_lo[2];
+    if (x < 0 || y < 0 || z < 0 || x >= box_n[0] || y >= box_n[1] || z >= box_n[2]) return false;
+    index = (static_cast<size_t>(z) * ny + static_cast<size_t>(y)) * nx + static_cast<size_t>(x);
+    return true;
+  };
+  size_t index = 0;
+  for (const octomap::OcTreeKey& k : occupied_cells) {
+    if (cell_index(k, index)) seen[index] = true;
+  }
   octomap::KeySet outside;  // never used in practice; keeps the de-duplication exact if it is
   std::vector<octomap::OcTreeKey> free_cells;
   octomap::KeyRay ray;
   for (const octomap::point3d& end : ray_ends) {
     if (!tree_->computeRayKeys(origin, end, ray)) continue;
     for (const octomap::OcTreeKey& k : ray) {
-      const int x = k[0] - box_lo[0], y = k[1] - box_lo[1], z = k[2] - box_lo[2];
-      if (x < 0 || y < 0 || z < 0 || x >= box_n[0] || y >= box_n[1] || z >= box_n[2]) {
-        if (!outside.insert(k).second) continue;
-      } else {
-        const size_t i =
-            (static_cast<size_t>(z) * ny + static_cast<size_t>(y)) * nx + static_cast<size_t>(x);
-        if (seen[i]) continue;
-        seen[i] = true;
+      if (cell_index(k, index)) {
+        if (seen[index]) continue;
+        seen[index] = true;
+      } else if (!outside.insert(k).second || occupied_set.count(k)) {
+        continue;
       }
-      // An end voxel of one ray is not freed by another ray of the same scan (OctoMap's rule).
-      if (!occupied_cells.count(k)) free_cells.push_back(k);
+      free_cells.push_back(k);
     }
   }
-  for (const octomap::OcTreeKey& k : free_cells) tree_->updateNode(k, false, /*lazy_eval=*/true);
-  for (const octomap::OcTreeKey& k : occupied_cells) tree_->updateNode(k, true, true);
-  tree_->updateInnerOccupancy();
+  if (batch_update_) {
+    auto* tree = static_cast<BatchOcTree*>(tree_.get());
+    tree->update_leaves(free_cells, tree->getProbMissLog());
+    tree->update_leaves(occupied_cells, tree->getProbHitLog());
+  } else {
+    for (const octomap::OcTreeKey& k : free_cells) tree_->updateNode(k, false, /*lazy_eval=*/true);
+    for (const octomap::OcTreeKey& k : occupied_cells) tree_->updateNode(k, true, true);
+  }
+  stats.free_rays = ray_ends.size();
+  stats.free_voxels = free_cells.size();
+  stats.occupied_voxels = occupied_cells.size();
+  return stats;
 }
 
 void PerceptionMap::insert_stock(const SensorCloud& cloud) {
@@ -240,10 +356,16 @@ void PerceptionMap::write_bt(const std::string& path) const {
   if (!out) throw std::runtime_error("cannot write the map to '" + path + "'");
 }
 
-PerceptionMap PerceptionMap::read_bt(const std::string& path) {
+std::string PerceptionMap::to_ot() const {
+  std::ostringstream os(std::ios::binary);
+  tree_->write(os);
+  return os.str();
+}
+
+PerceptionMap PerceptionMap::read_bt(const std::string& path, const MapSettings& settings) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot open the map file '" + path + "'");
-  PerceptionMap map;
+  PerceptionMap map(settings);
   if (!map.tree_->readBinary(in) || map.tree_->getResolution() <= 0.0) {
     throw std::runtime_error("'" + path + "' is not a binary OctoMap (.bt) file");
   }
@@ -347,9 +469,11 @@ size_t SelfFilter::apply(FusedCloud& cloud) const {
   size_t removed = 0;
   for (SensorCloud& c : cloud) {
     const size_t before = c.points_W.size();
-    c.points_W.erase(std::remove_if(c.points_W.begin(), c.points_W.end(),
-                                    [this](const Eigen::Vector3f& p) { return on_robot(p); }),
-                     c.points_W.end());
+    auto robot_begin =
+        std::stable_partition(c.points_W.begin(), c.points_W.end(),
+                              [this](const Eigen::Vector3f& p) { return !on_robot(p); });
+    c.free_ends_W.insert(c.free_ends_W.end(), robot_begin, c.points_W.end());
+    c.points_W.erase(robot_begin, c.points_W.end());
     removed += before - c.points_W.size();
   }
   return removed;
@@ -370,21 +494,117 @@ PerceptionPipeline::PerceptionPipeline(const Backhoe& robot, const Eigen::Isomet
 FrameResult PerceptionPipeline::process(const SensorFrame& frame) {
   FrameResult result;
   const auto t_total = Clock::now();
+  if (!frame.q.allFinite()) {
+    // Without the joint state the self filter cannot place the robot: the arm would enter the
+    // map as an obstacle.
+    std::ostringstream os;
+    os.precision(17);
+    os << "joint state [" << frame.q.transpose() << "] is not finite: frame skipped, map unchanged";
+    result.warnings.push_back(os.str());
+    result.times.total_s = seconds_since(t_total);
+    return result;
+  }
   auto t = Clock::now();
   FusedCloud clouds;
+  auto percent = [](size_t a, size_t b) {
+    std::ostringstream os;
+    os.precision(3);
+    os << (b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : 0.0) << " %";
+    return os.str();
+  };
   for (const LaserScan& scan : frame.scans) {
+    SensorReport report;
+    report.sensor = scan.spec.name;
+    report.cells = scan.ranges.size();
     LaserScan filtered = scan;
-    result.shadow_removed += shadow_filter(filtered, settings_.shadow);
+    const auto min_r = static_cast<float>(scan.spec.min_range_m);
+    const auto max_r = static_cast<float>(scan.spec.max_range_m);
+    for (float& r : filtered.ranges) {
+      if (std::isnan(r)) continue;  // no return
+      if (!std::isfinite(r) || r < min_r || r > max_r) {
+        r = std::numeric_limits<float>::quiet_NaN();
+        ++report.dropped;
+      } else {
+        ++report.returns;
+      }
+    }
+    if (filtered.ranges.size() !=
+        static_cast<size_t>(std::max(scan.spec.beams, 0)) * std::max(scan.spec.steps, 0)) {
+      result.warnings.push_back("laser '" + scan.spec.name +
+                                "': " + std::to_string(scan.ranges.size()) + " ranges for " +
+                                std::to_string(scan.spec.beams) + " x " +
+                                std::to_string(scan.spec.steps) + " beams: scan skipped");
+      result.sensors.push_back(report);
+      continue;
+    }
+    if (report.dropped > 0) {
+      result.warnings.push_back("laser '" + scan.spec.name +
+                                "': " + std::to_string(report.dropped) +
+                                " ranges not finite or outside [" + fmt(scan.spec.min_range_m) +
+                                ", " + fmt(scan.spec.max_range_m) + "] m were dropped");
+    }
+    if (report.returns > 0 &&
+        static_cast<double>(report.returns) <
+            settings_.min_laser_return_fraction * static_cast<double>(report.cells)) {
+      result.warnings.push_back("laser '" + scan.spec.name + "': only " +
+                                std::to_string(report.returns) + " of " +
+                                std::to_string(report.cells) + " beams returned (" +
+                                percent(report.returns, report.cells) + ")");
+    }
+    report.shadow_removed = shadow_filter(filtered, settings_.shadow);
+    result.shadow_removed += report.shadow_removed;
+    if (static_cast<double>(report.shadow_removed) >
+        settings_.max_shadow_fraction * static_cast<double>(report.returns)) {
+      result.warnings.push_back("laser '" + scan.spec.name + "': the shadow filter removed " +
+                                std::to_string(report.shadow_removed) + " of " +
+                                std::to_string(report.returns) + " returns (" +
+                                percent(report.shadow_removed, report.returns) + "): a noisy scan");
+    }
     clouds.push_back(laser_to_cloud(filtered));
+    report.points = clouds.back().points_W.size();
+    result.sensors.push_back(report);
   }
   result.times.shadow_s = seconds_since(t);
   if (frame.stereo) {
+    const StereoPair& pair = *frame.stereo;
+    SensorReport report;
+    report.sensor = pair.spec.name;
+    report.cells = pair.left.pixels.size();
     t = Clock::now();
-    const DisparityImage disparity = match_stereo(*frame.stereo);
+    std::optional<DisparityImage> disparity;
+    try {
+      disparity = match_stereo(pair);
+    } catch (const std::invalid_argument& e) {
+      result.warnings.push_back(std::string(e.what()) + ": stereo pair skipped");
+    }
     result.times.stereo_match_s = seconds_since(t);
-    t = Clock::now();
-    clouds.push_back(disparity_to_cloud(disparity, frame.stereo->spec, frame.stereo->X_WS));
-    result.times.reproject_s = seconds_since(t);
+    if (disparity) {
+      for (float d : disparity->disparity_px) report.returns += d > 0.0f;
+      if (static_cast<double>(report.returns) <
+          settings_.min_disparity_fraction * static_cast<double>(report.cells)) {
+        double mean = 0.0, sq = 0.0;
+        for (uint8_t p : pair.left.pixels) {
+          mean += p;
+          sq += static_cast<double>(p) * p;
+        }
+        const double n = static_cast<double>(std::max<size_t>(pair.left.pixels.size(), 1));
+        const double contrast = std::sqrt(std::max(0.0, sq / n - (mean / n) * (mean / n)));
+        std::string why;
+        if (contrast < settings_.min_image_contrast) {
+          why = ": the left image has no contrast (grey level std dev " + fmt(contrast) +
+                "), a covered lens or a dead camera";
+        }
+        result.warnings.push_back("stereo '" + pair.spec.name + "': valid disparities at only " +
+                                  std::to_string(report.returns) + " of " +
+                                  std::to_string(report.cells) + " pixels (" +
+                                  percent(report.returns, report.cells) + ")" + why);
+      }
+      t = Clock::now();
+      clouds.push_back(disparity_to_cloud(*disparity, pair.spec, pair.X_WS));
+      report.points = clouds.back().points_W.size();
+      result.times.reproject_s = seconds_since(t);
+    }
+    result.sensors.push_back(report);
   }
   t = Clock::now();
   // Fusion: every cloud is already in W; drop non-finite points so later stages never see them.
@@ -410,7 +630,7 @@ FrameResult PerceptionPipeline::process(const SensorFrame& frame) {
   result.self_removed = self_filter_.apply(result.filtered);
   result.times.self_s = seconds_since(t);
   t = Clock::now();
-  for (const SensorCloud& c : result.filtered) map_.insert(c);
+  result.inserted = map_.insert(result.filtered);
   result.times.insert_s = seconds_since(t);
   result.times.total_s = seconds_since(t_total);
   return result;

@@ -36,9 +36,27 @@ struct MapSettings {
   /// points cross the same voxels anyway; far away they diverge and each adds its own free voxels,
   /// which is what dominates the insertion time.
   double free_ray_leaf_m = 0.0;
+  /// Apply a frame's voxel updates in one walk of the tree (true) or with one
+  /// OcTree::updateNode per voxel (false, OctoMap's own path); the two give identical trees.
+  bool batch_update = true;
 };
 
 enum class Occupancy { kUnknown, kFree, kOccupied };
+
+/// What one insertion did.
+struct InsertStats {
+  size_t points = 0;           ///< finite points given
+  size_t free_rays = 0;        ///< rays cast for free space (after the free-ray leaf cut)
+  size_t free_voxels = 0;      ///< distinct voxels updated as free
+  size_t occupied_voxels = 0;  ///< distinct voxels updated as occupied
+  InsertStats& operator+=(const InsertStats& o) {
+    points += o.points;
+    free_rays += o.free_rays;
+    free_voxels += o.free_voxels;
+    occupied_voxels += o.occupied_voxels;
+    return *this;
+  }
+};
 
 /// An OctoMap occupancy octree. Throws std::invalid_argument for a resolution that is not
 /// positive and finite or probabilities outside (0, 1).
@@ -53,8 +71,12 @@ class PerceptionMap {
   /// end voxels become more occupied, the voxels the rays cross more free, each voxel updated once
   /// per call (as OctoMap's discretised insertPointCloud). A point beyond the cloud's max range
   /// only clears space up to it (OctoMap's semantics); free space is cleared up to
-  /// free_space_range_m. Non-finite points are skipped.
-  void insert(const SensorCloud& cloud);
+  /// free_space_range_m. The cloud's free_ends_W only clear free space up to them. Non-finite
+  /// points are skipped.
+  InsertStats insert(const SensorCloud& cloud);
+  /// Inserts every sensor's cloud of one frame (each as insert() does), then updates the inner
+  /// nodes once for the frame instead of once per sensor.
+  InsertStats insert(const FusedCloud& clouds);
   /// The baseline: stock OcTree::insertPointCloud of every point, no discretisation.
   void insert_stock(const SensorCloud& cloud);
 
@@ -68,15 +90,21 @@ class PerceptionMap {
   std::string to_bt() const;
   /// Writes to_bt() to `path`; throws std::runtime_error naming the path on failure.
   void write_bt(const std::string& path) const;
+  /// The full serialisation (.ot: every node's log-odds, not pruned): what a later frame builds
+  /// on, and what two maps must share to be the same map.
+  std::string to_ot() const;
   /// Reads a .bt file; throws std::runtime_error naming the path if it cannot be read.
-  static PerceptionMap read_bt(const std::string& path);
+  /// `settings` apply to later inserts (the resolution is the file's).
+  static PerceptionMap read_bt(const std::string& path, const MapSettings& settings = {});
   /// The OctoMap tree itself, for consumers that link OctoMap (FCL's OcTree collision backend).
   const octomap::OcTree& octree() const { return *tree_; }
 
  private:
+  InsertStats insert_leaves(const SensorCloud& cloud);
   std::unique_ptr<octomap::OcTree> tree_;
   double free_space_range_m_ = -1.0;
   double free_ray_leaf_m_ = 0.0;
+  bool batch_update_ = true;
 };
 
 /// PCL VoxelGrid on each sensor's cloud (one centroid per occupied leaf of `leaf_m`); origins kept.
@@ -91,7 +119,8 @@ class SelfFilter {
   /// True when p_W lies within padding of any shape at q (shapes posed by set_state).
   bool on_robot(const Eigen::Vector3f& p_W) const;
   void set_state(const Eigen::Vector4d& q);
-  /// Filters in place; returns how many points were removed.
+  /// Filters in place: the points on the robot move from points_W to free_ends_W (their rays
+  /// still clear the space in front of the arm, as MoveIt's self filter does); returns how many.
   size_t apply(FusedCloud& cloud) const;
 
  private:
@@ -114,7 +143,18 @@ struct PerceptionSettings {
   double self_padding_m = 0.2;  ///< grows the link shapes for the self filter
   /// The map: OctoMap's sensor model; free space cleared within 12 m of each sensor (the shipped
   /// arm reaches about 9 m from the swing axis) by one ray per 0.3 m cube of ray ends.
-  MapSettings map{0.1, 0.7, 0.4, 0.1192, 0.971, 12.0, 0.3};
+  MapSettings map{0.1, 0.7, 0.4, 0.1192, 0.971, 12.0, 0.3, true};
+  /// Sensor health: a frame is processed whatever it holds, but these raise a warning in the
+  /// result. A laser returning fewer than this fraction of its beams (truck_loading: ~0.75 for a
+  /// healthy laser, the rest is sky)...
+  double min_laser_return_fraction = 0.5;
+  /// ...or whose shadow filter removes more than this fraction of its returns (healthy: ~0.01;
+  /// range noise makes neighbouring returns look like veiling points)...
+  double max_shadow_fraction = 0.1;
+  /// ...a stereo pair with valid disparities at fewer than this fraction of its pixels
+  /// (healthy: ~0.6), or a left image whose grey levels vary less than this (std dev).
+  double min_disparity_fraction = 0.1;
+  double min_image_contrast = 2.0;
 };
 
 /// Wall time of each stage of one frame [s] (steady clock).
@@ -123,12 +163,26 @@ struct StageTimes {
          insert_s = 0, total_s = 0;
 };
 
+/// What one sensor delivered in a frame.
+struct SensorReport {
+  std::string sensor;
+  size_t cells = 0;    ///< beams x steps, or pixels
+  size_t returns = 0;  ///< valid ranges (after dropping those outside the range), or disparities
+  size_t dropped = 0;  ///< laser: non-finite or out-of-range values dropped before filtering
+  size_t shadow_removed = 0;
+  size_t points = 0;  ///< in the raw fused cloud
+};
+
 struct FrameResult {
   FusedCloud raw;       ///< laser points after the shadow filter plus the stereo points, in W
   FusedCloud filtered;  ///< after the voxel grid and the self filter: what went into the map
   size_t shadow_removed = 0, self_removed = 0;
+  InsertStats inserted;
   StageTimes times;
-  std::vector<std::string> warnings;  ///< e.g. a sensor that saw nothing
+  std::vector<SensorReport> sensors;
+  /// A sensor that saw nothing or too little, values dropped, a black image, ...: the frame is
+  /// still used, with what it holds.
+  std::vector<std::string> warnings;
 };
 
 /// The robot's perception: raw sensor frames in, the updated map out.
@@ -138,8 +192,11 @@ class PerceptionPipeline {
   PerceptionPipeline(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
                      const PerceptionSettings& settings = {});
   /// Processes one frame: shadow filter, block matching, fusion, voxel grid, self filter at the
-  /// frame's q, map update. A frame in which no sensor returned anything leaves the map as it was
-  /// and says so in the warnings.
+  /// frame's q, map update. Faulty data degrades the result and never throws: laser ranges that
+  /// are not finite or outside the sensor's range are dropped, a stereo pair that cannot be
+  /// matched (wrong image sizes) is skipped, and each is named in the warnings, as is a sensor
+  /// that returned too little (see PerceptionSettings). A frame in which no sensor returned
+  /// anything leaves the map as it was and says so.
   FrameResult process(const SensorFrame& frame);
   const PerceptionMap& map() const { return map_; }
   PerceptionMap& map() { return map_; }

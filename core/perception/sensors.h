@@ -33,6 +33,9 @@ struct SensorCloud {
   Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
   double max_range_m = -1.0;  ///< the sensor's range, for the map's ray casting (-1: unlimited)
   std::vector<Eigen::Vector3f> points_W;
+  /// Points the self filter found on the robot: their rays still clear free space up to them
+  /// (the sensor saw through that space to the arm), but they mark nothing occupied.
+  std::vector<Eigen::Vector3f> free_ends_W;
 };
 /// The clouds of every sensor of one frame, fused in W (each keeps its own origin).
 using FusedCloud = std::vector<SensorCloud>;

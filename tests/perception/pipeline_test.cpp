@@ -91,6 +91,51 @@ TEST(PerceptionMap, ModelsFreeOccupiedAndUnknownAndClearsWhatMoved) {
   EXPECT_EQ(map.state_at({6.02, 0.0, 0.0}), Occupancy::kOccupied);
 }
 
+// The batch update (one walk of the tree per frame) must build exactly the tree that OctoMap's
+// own updateNode per voxel builds: fresh nodes, repeated hits up to the clamping thresholds,
+// a wall that moved, rays cut at the free-space range and the sensor range, and a map read back
+// from a pruned .bt (so pruned nodes are expanded or left alone as OctoMap does).
+TEST(PerceptionMap, BatchUpdateBuildsTheTreeOfOneUpdateNodePerVoxel) {
+  MapSettings batch;
+  batch.free_space_range_m = 4.5;
+  batch.free_ray_leaf_m = 0.2;
+  MapSettings reference = batch;
+  reference.batch_update = false;
+  PerceptionMap a(batch), b(reference);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<float> noise(0.0f, 0.03f);
+  auto noisy = [&](SensorCloud c) {
+    for (Eigen::Vector3f& p : c.points_W) p += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    return c;
+  };
+  std::vector<SensorCloud> frames;
+  for (int i = 0; i < 7; ++i)
+    frames.push_back(noisy(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0)));
+  for (int i = 0; i < 3; ++i) {
+    frames.push_back(noisy(wall_cloud(6.0, Eigen::Vector3d(0.0, 0.3, 0.0), 5.5)));
+    frames.push_back(noisy(wall_cloud(-2.5, Eigen::Vector3d(0.4, -0.2, 0.1), 20.0)));
+  }
+  for (const SensorCloud& c : frames) {
+    a.insert(c);
+    b.insert(c);
+    ASSERT_EQ(a.to_ot(), b.to_ot());
+  }
+  EXPECT_GT(a.num_leaf_nodes(), 10000u);
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "perception_test_batch.bt").string();
+  a.write_bt(path);
+  PerceptionMap pa = PerceptionMap::read_bt(path, batch),
+                pb = PerceptionMap::read_bt(path, reference);
+  std::remove(path.c_str());
+  ASSERT_LT(pa.num_leaf_nodes(), a.num_leaf_nodes());  // the .bt is pruned
+  for (int i = 0; i < 4; ++i) {
+    const SensorCloud c = noisy(wall_cloud(1.5 + i, Eigen::Vector3d(0.0, 0.1 * i, 0.0), 20.0));
+    pa.insert(c);
+    pb.insert(c);
+    ASSERT_EQ(pa.to_ot(), pb.to_ot()) << "frame " << i << " after the .bt";
+  }
+}
+
 TEST(PerceptionMap, BtRoundTripPreservesTheMap) {
   PerceptionMap map;
   map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));

@@ -3,13 +3,16 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstring>
 #include <iostream>
+#include <set>
 
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
 #include "core/perception/semantics.h"
 #include "core/perception/sensors.h"
+#include "core/scene/voxelize.h"
 
 namespace backhoe {
 namespace {
@@ -57,6 +60,95 @@ TEST(SceneMap, TruckLoadingMapReachesItsStatedAccuracy) {
   EXPECT_GE(acc.all.iou(), kMinIou);
   EXPECT_GT(acc.all.precision_within_one_voxel(), 0.95);
   EXPECT_EQ(acc.robot_leak_voxels, 0u);
+}
+
+// Repeated frames as the arm moves update the map. Frame 1 is inserted without the self filter,
+// so the bucket's own points (it hangs above the pile) enter the map as occupied voxels; then the
+// arm lifts out of the view while the machine swings a little, and the next frames, now self
+// filtered, see through where the bucket was and clear it.
+TEST(SceneMap, WhereTheBucketWasBecomesFreeAsTheArmMoves) {
+  const Scene& scene = fx().scene;
+  const Backhoe& robot = fx().robot;
+  const SensorSimulator sim(scene, robot);
+  set_stereo_threads(1);
+  const Eigen::Vector4d q1 = scene.robot.initial_q;
+  PerceptionPipeline pipeline(robot, scene.robot.X_WB);
+  pipeline.map().insert(voxel_grid(raw_fused_cloud(sim.simulate(q1, 1)), 0.1));
+  // The bucket's voxels: occupied map voxels within one voxel of the bucket's surface at q1 and
+  // not within one voxel of the true scene.
+  const double res = 0.1;
+  auto dilated = [](const std::vector<VoxelKey>& keys) {
+    std::set<std::array<int, 3>> out;
+    for (const VoxelKey& k : keys) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) out.insert({k[0] + dx, k[1] + dy, k[2] + dz});
+        }
+      }
+    }
+    return out;
+  };
+  const auto near_truth = dilated(ground_truth_voxels(scene, res));
+  std::vector<TriangleMesh> bucket_meshes;
+  const std::vector<TriangleMesh> meshes = robot_meshes(robot, scene.robot.X_WB, q1);
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    if (robot.collision_shapes()[i].link == LinkId::kBucket) bucket_meshes.push_back(meshes[i]);
+  }
+  const auto near_bucket = dilated(surface_voxels(bucket_meshes, res));
+  std::vector<Eigen::Vector3d> bucket_voxels;
+  for (const VoxelKey& k : pipeline.map().occupied_keys()) {
+    const std::array<int, 3> a{k[0], k[1], k[2]};
+    if (near_bucket.count(a) && !near_truth.count(a)) bucket_voxels.push_back(voxel_center(k, res));
+  }
+  ASSERT_GT(bucket_voxels.size(), 50u) << "frame 1 must put the bucket into the map";
+
+  const Eigen::Vector4d lifted = q1 + Eigen::Vector4d(0.0, 0.4, -0.5, 0.0);
+  ASSERT_TRUE(robot.within_limits(lifted));
+  size_t still_occupied = 0, freed = 0, before = bucket_voxels.size();
+  for (int f = 0; f < 4; ++f) {
+    const Eigen::Vector4d q = lifted + Eigen::Vector4d(-0.03 * f, 0.0, 0.0, 0.0);
+    const FrameResult r = pipeline.process(sim.simulate(q, 2 + static_cast<uint64_t>(f)));
+    EXPECT_GT(r.self_removed, 0u);
+    still_occupied = freed = 0;
+    for (const Eigen::Vector3d& c : bucket_voxels) {
+      const Occupancy o = pipeline.map().state_at(c);
+      still_occupied += o == Occupancy::kOccupied;
+      freed += o == Occupancy::kFree;
+    }
+    std::cout << "after frame " << f + 2 << ": of " << bucket_voxels.size() << " bucket voxels, "
+              << freed << " free, " << still_occupied << " occupied\n";
+    EXPECT_LT(still_occupied, before) << "frame " << f + 2 << " cleared nothing";
+    before = still_occupied;
+  }
+  // A voxel the sensors hit several times in frame 1 takes several frames of misses to clear
+  // (OctoMap's log-odds); with one free ray per 0.3 m cube of ray ends (free_ray_leaf_m) a
+  // frame crosses only part of them (every ray: 356 of 388 free after the same 4 frames).
+  EXPECT_GE(static_cast<double>(freed), 0.8 * static_cast<double>(bucket_voxels.size()));
+  EXPECT_LE(static_cast<double>(still_occupied), 0.2 * static_cast<double>(bucket_voxels.size()));
+}
+
+// The self filter keeps the robot out of the map as it moves: after every frame of a motion
+// (swing, boom, stick and bucket all moving), no occupied voxel lies on the robot at any pose of
+// the motion so far.
+TEST(SceneMap, TheSelfFilterKeepsTheMovingArmOutOfTheMap) {
+  const Scene& scene = fx().scene;
+  const Backhoe& robot = fx().robot;
+  const SensorSimulator sim(scene, robot);
+  set_stereo_threads(1);
+  PerceptionPipeline pipeline(robot, scene.robot.X_WB);
+  std::vector<Eigen::Vector4d> seen;
+  for (int f = 0; f < 3; ++f) {
+    const Eigen::Vector4d q = scene.robot.initial_q + f * Eigen::Vector4d(-0.2, 0.15, -0.2, 0.3);
+    ASSERT_TRUE(robot.within_limits(q)) << q.transpose();
+    const FrameResult r = pipeline.process(sim.simulate(q, 10 + static_cast<uint64_t>(f)));
+    EXPECT_GT(r.self_removed, 0u);
+    seen.push_back(q);
+    for (const Eigen::Vector4d& past : seen) {
+      const MapAccuracy acc = evaluate_map(pipeline.map(), {}, Eigen::Vector3d::Zero(), 0.0, robot,
+                                           scene.robot.X_WB, past);
+      EXPECT_EQ(acc.robot_leak_voxels, 0u) << "after frame " << f << " at q " << past.transpose();
+    }
+  }
 }
 
 Scene small_rig_scene() {
