@@ -130,15 +130,31 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
   for (int iy = 0; iy < ny_; ++iy) {
     for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
   }
-  values_mm_.resize(total);
+  cnx_ = ((nx_ - 1) >> kCoarseShift) + 1;
+  cny_ = ((ny_ - 1) >> kCoarseShift) + 1;
+  cnz_ = ((nz_ - 1) >> kCoarseShift) + 1;
+  const size_t bricks = static_cast<size_t>(cnx_) * cny_ * cnz_;
+  // Brick cells beyond the grid are never read; zero is the conservative value anyway.
+  values_mm_.assign(bricks << (3 * kCoarseShift), 0);
+  coarse_mm_.assign(bricks, UINT16_MAX);
   const double pad = 0.5 * std::sqrt(3.0) * res_;
   const double cap_m = std::min(options.max_distance_m, 65.0);
-  for (size_t i = 0; i < total; ++i) {
-    const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
-    values_mm_[i] = static_cast<uint16_t>(std::floor(1000.0 * std::max(0.0, d_m - pad)));
-    if (d_m >= cap_m) nearest[i] = -1;  // beyond the cap nearest() searches, as documented
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int iy = 0; iy < ny_; ++iy) {
+      for (int ix = 0; ix < nx_; ++ix) {
+        const size_t i = index(ix, iy, iz);
+        const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
+        const auto v = static_cast<uint16_t>(std::floor(1000.0 * std::max(0.0, d_m - pad)));
+        values_mm_[brick_index(ix, iy, iz)] = v;
+        uint16_t& c = coarse_mm_[coarse_index(ix, iy, iz)];
+        c = std::min(c, v);
+        if (d_m >= cap_m) nearest[i] = -1;  // beyond the cap nearest() searches, as documented
+      }
+    }
   }
   if (options.store_nearest) nearest_ = std::move(nearest);
+  const int pad_mm = static_cast<int>(std::ceil(1000.0 * pad));
+  for (uint16_t& c : coarse_mm_) c = static_cast<uint16_t>(std::max(0, c - pad_mm));
 }
 
 float DistanceField::outside_bound(float x, float y, float z) const {

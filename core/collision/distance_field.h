@@ -14,6 +14,9 @@
 /// centre, for a point p in a cell of centre c
 ///     distance(p, occupied content) >= F - |p - c|            (lower_bound())
 /// Outside the grid the distance to the occupied voxels' bounding box is a lower bound too.
+/// sphere_free() first asks a coarse grid (4 x 4 x 4 cells per coarse cell, the minimum of the
+/// fine bound over each): 64 times smaller, it stays in cache, and it settles most spheres in
+/// the open, where a fine lookup would be a cache miss.
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
@@ -56,7 +59,7 @@ class DistanceField {
     const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
     const float dx = (fx - ix - 0.5f) * res_f_, dy = (fy - iy - 0.5f) * res_f_,
                 dz = (fz - iz - 0.5f) * res_f_;
-    return 0.001f * values_mm_[index(ix, iy, iz)] - std::sqrt(dx * dx + dy * dy + dz * dz);
+    return 0.001f * values_mm_[brick_index(ix, iy, iz)] - std::sqrt(dx * dx + dy * dy + dz * dz);
   }
   /// True when the sphere (centre p_W, radius r) certainly touches nothing occupied.
   bool sphere_free(float x, float y, float z, float r) const {
@@ -67,7 +70,10 @@ class DistanceField {
       return outside_bound(x, y, z) > r;
     }
     const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
-    const float slack = 0.001f * values_mm_[index(ix, iy, iz)] - r;
+    // The coarse grid first: small enough to stay in cache, it settles most spheres in the
+    // open without touching the fine grid.
+    if (0.001f * coarse_mm_[coarse_index(ix, iy, iz)] > r) return true;
+    const float slack = 0.001f * values_mm_[brick_index(ix, iy, iz)] - r;
     if (slack <= 0.0f) return false;
     const float dx = (fx - ix - 0.5f) * res_f_, dy = (fy - iy - 0.5f) * res_f_,
                 dz = (fz - iz - 0.5f) * res_f_;
@@ -84,7 +90,20 @@ class DistanceField {
   size_t index(int ix, int iy, int iz) const {
     return (static_cast<size_t>(iz) * ny_ + iy) * nx_ + ix;
   }
+  /// values_mm_ is stored in bricks of 4 x 4 x 4 cells (128 bytes, one coarse cell each), so
+  /// the lookups of a sphere tree's descent, close in space, share cache lines.
+  size_t brick_index(int ix, int iy, int iz) const {
+    constexpr int m = (1 << kCoarseShift) - 1;
+    return (coarse_index(ix, iy, iz) << (3 * kCoarseShift)) +
+           static_cast<size_t>((((iz & m) << kCoarseShift) + (iy & m)) << kCoarseShift) + (ix & m);
+  }
+  size_t coarse_index(int ix, int iy, int iz) const {
+    return (static_cast<size_t>(iz >> kCoarseShift) * cny_ + (iy >> kCoarseShift)) * cnx_ +
+           (ix >> kCoarseShift);
+  }
   float outside_bound(float x, float y, float z) const;
+
+  static constexpr int kCoarseShift = 2;  ///< coarse cells are 4 x 4 x 4 fine cells
 
   double res_ = 0.1;
   float res_f_ = 0.1f, inv_res_ = 10.0f;
@@ -93,7 +112,11 @@ class DistanceField {
   Eigen::Vector3i origin_key_ = Eigen::Vector3i::Zero();
   int nx_ = 0, ny_ = 0, nz_ = 0;
   float box_lo_[3] = {0, 0, 0}, box_hi_[3] = {0, 0, 0};  ///< occupied voxels' bounds [m]
-  std::vector<uint16_t> values_mm_;
+  std::vector<uint16_t> values_mm_;                      ///< F per cell, bricked (brick_index())
+  /// Per coarse cell C: max(0, min over its fine cells of F - sqrt(3)/2 res) [mm], a lower bound
+  /// of the distance to occupied content from any point of C (F is at most |p - c| above it).
+  std::vector<uint16_t> coarse_mm_;
+  int cnx_ = 0, cny_ = 0, cnz_ = 0;
   std::vector<int32_t> nearest_;  ///< linear index of the nearest occupied cell, -1 if none
   std::vector<VoxelKey> occupied_;
 };

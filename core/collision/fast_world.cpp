@@ -50,8 +50,6 @@ float dist2(const float* a, const float* b) {
   return dx * dx + dy * dy + dz * dz;
 }
 
-constexpr int kChunk = 64;
-
 // Oriented box in W: centre, axes (columns of a row-major rotation), half extents.
 struct Obb {
   float c[3];
@@ -94,17 +92,21 @@ bool obb_overlap(const Obb& a, const Obb& b, float slack_m) {
   return true;
 }
 
-// Leaves of one block in W, structure of arrays.
-struct LeafBuffer {
-  std::vector<float> x, y, z;
-  void fill(const SphereModel& m, const Pose3f& X, const SphereModel::Node& block) {
-    x.resize(block.count);
-    y.resize(block.count);
-    z.resize(block.count);
-    X.apply(&m.x[block.first], &m.y[block.first], &m.z[block.first], block.count, x.data(),
-            y.data(), z.data());
+// Link poses of W configurations, structure of arrays (lane-minor), the packet FK's output.
+template <int W>
+struct PosesW {
+  float r[kNumLinks][9][W];
+  float t[kNumLinks][3][W];
+  Pose3f lane(int link, int l) const {
+    Pose3f p;
+    for (int k = 0; k < 9; ++k) p.r[k] = r[link][k][l];
+    for (int k = 0; k < 3; ++k) p.t[k] = t[link][k][l];
+    return p;
   }
 };
+
+// Lanes of a packet as a bit mask.
+using Mask = uint32_t;
 
 }  // namespace
 
@@ -127,8 +129,9 @@ struct FastWorld::Impl {
   std::vector<Pose3f> X_LS;
   std::vector<std::array<float, 3>> half;
 
-  Obb world_box(const LinkPoses3f& X, int s) const {
-    const Pose3f& P = X[static_cast<int>(model.shapes[s].link)];
+  int link_of(int s) const { return static_cast<int>(model.shapes[s].link); }
+
+  Obb world_box(const Pose3f& P, int s) const {
     const Pose3f& S = X_LS[s];
     Obb o;
     for (int r = 0; r < 3; ++r) {
@@ -142,132 +145,175 @@ struct FastWorld::Impl {
     return o;
   }
 
-  // Fused FK in float: X_WL(i) = X_WL(i - 1) X_PJ(i) Rot(axis_J(i), q(i - 1)), Rodrigues.
-  void fk(const Eigen::Vector4d& q, LinkPoses3f* X) const {
-    (*X)[0] = X_WL0_f;
+  // Fused FK of W configurations in float: X_WL(i) = X_WL(i - 1) X_PJ(i) Rot(axis_J(i), q),
+  // Rodrigues; every product is a loop over the lanes (vectorised). q[j][l]: joint j, lane l.
+  template <int W>
+  void fk(const float (&q)[kNumJoints][W], PosesW<W>* X) const {
+    for (int k = 0; k < 9; ++k) {
+      for (int l = 0; l < W; ++l) X->r[0][k][l] = X_WL0_f.r[k];
+    }
+    for (int k = 0; k < 3; ++k) {
+      for (int l = 0; l < W; ++l) X->t[0][k][l] = X_WL0_f.t[k];
+    }
     for (int i = 1; i < kNumLinks; ++i) {
-      float m[9];  // R_PJ * Rot(axis, q)
+      float m[9][W];  // R_PJ * Rot(axis, q)
       const float* a = joint_r[i];
       if (i <= kNumJoints) {
-        const float qi = static_cast<float>(q(i - 1));
-        const float s = std::sin(qi), c = std::cos(qi), t = 1.0f - c;
         const float x = axis_f[i][0], y = axis_f[i][1], z = axis_f[i][2];
-        const float rot[9] = {t * x * x + c,     t * x * y - s * z, t * x * z + s * y,
-                              t * x * y + s * z, t * y * y + c,     t * y * z - s * x,
-                              t * x * z - s * y, t * y * z + s * x, t * z * z + c};
-        for (int r = 0; r < 3; ++r) {
-          for (int k = 0; k < 3; ++k) {
-            m[3 * r + k] =
-                a[3 * r] * rot[k] + a[3 * r + 1] * rot[3 + k] + a[3 * r + 2] * rot[6 + k];
+        float s[W], c[W];
+        for (int l = 0; l < W; ++l) {
+          s[l] = std::sin(q[i - 1][l]);
+          c[l] = std::cos(q[i - 1][l]);
+        }
+        for (int l = 0; l < W; ++l) {
+          const float t = 1.0f - c[l];
+          const float rot[9] = {t * x * x + c[l],     t * x * y - s[l] * z, t * x * z + s[l] * y,
+                                t * x * y + s[l] * z, t * y * y + c[l],     t * y * z - s[l] * x,
+                                t * x * z - s[l] * y, t * y * z + s[l] * x, t * z * z + c[l]};
+          for (int r = 0; r < 3; ++r) {
+            for (int k = 0; k < 3; ++k) {
+              m[3 * r + k][l] =
+                  a[3 * r] * rot[k] + a[3 * r + 1] * rot[3 + k] + a[3 * r + 2] * rot[6 + k];
+            }
           }
         }
       } else {
-        std::copy(a, a + 9, m);
+        for (int k = 0; k < 9; ++k) {
+          for (int l = 0; l < W; ++l) m[k][l] = a[k];
+        }
       }
-      const Pose3f& P = (*X)[i - 1];
-      Pose3f& O = (*X)[i];
+      const auto& Pr = X->r[i - 1];
+      const auto& Pt = X->t[i - 1];
+      auto& Or = X->r[i];
+      auto& Ot = X->t[i];
       for (int r = 0; r < 3; ++r) {
         for (int k = 0; k < 3; ++k) {
-          O.r[3 * r + k] =
-              P.r[3 * r] * m[k] + P.r[3 * r + 1] * m[3 + k] + P.r[3 * r + 2] * m[6 + k];
+          for (int l = 0; l < W; ++l) {
+            Or[3 * r + k][l] = Pr[3 * r][l] * m[k][l] + Pr[3 * r + 1][l] * m[3 + k][l] +
+                               Pr[3 * r + 2][l] * m[6 + k][l];
+          }
         }
-        O.t[r] = P.r[3 * r] * joint_t[i][0] + P.r[3 * r + 1] * joint_t[i][1] +
-                 P.r[3 * r + 2] * joint_t[i][2] + P.t[r];
+        for (int l = 0; l < W; ++l) {
+          Ot[r][l] = Pr[3 * r][l] * joint_t[i][0] + Pr[3 * r + 1][l] * joint_t[i][1] +
+                     Pr[3 * r + 2][l] * joint_t[i][2] + Pt[r][l];
+        }
       }
     }
+  }
+
+  void fk1(const Eigen::Vector4d& q, LinkPoses3f* out) const {
+    float qf[kNumJoints][1];
+    for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
+    PosesW<1> X;
+    fk<1>(qf, &X);
+    for (int i = 0; i < kNumLinks; ++i) (*out)[i] = X.lane(i, 0);
   }
 
   const DistanceField& field_for(int s, const ContactAllowance& allow) const {
     return (allow.bucket_terrain && bucket[s] && obstacles) ? *obstacles : *all;
   }
 
-  // First leaf of shape s not certainly free in f, or -1.
-  int shape_hit(const Pose3f& X, int s, const DistanceField& f) const {
-    const SphereModel::Node& shape = model.shapes[s];
-    float c[3];
-    X.apply(shape.c_L, c);
-    if (f.sphere_free(c[0], c[1], c[2], shape.radius)) return -1;
-    float wx[kChunk], wy[kChunk], wz[kChunk];
-    for (int b = shape.first; b < shape.first + shape.count; ++b) {
-      const SphereModel::Node& block = model.blocks[b];
-      X.apply(block.c_L, c);
-      if (f.sphere_free(c[0], c[1], c[2], block.radius)) continue;
-      const int end = block.first + block.count;
-      for (int start = block.first; start < end; start += kChunk) {
-        const int n = std::min(kChunk, end - start);
-        X.apply(&model.x[start], &model.y[start], &model.z[start], n, wx, wy, wz);
-        for (int i = 0; i < n; ++i) {
-          if (!f.sphere_free(wx[i], wy[i], wz[i], model.r[start + i])) return start + i;
+  // Shape s in the lanes of `mask` against f, walking its sphere tree depth first: a node free
+  // in every lane skips its subtree; the lanes where it is not descend. Returns the lanes in
+  // which some leaf is not certainly free (stopping at the first such leaf: early exit), and
+  // that leaf in *leaf_hit when given.
+  template <int W>
+  Mask shape_hits(const PosesW<W>& X, int s, const DistanceField& f, Mask mask,
+                  int* leaf_hit = nullptr) const {
+    const auto& R = X.r[link_of(s)];
+    const auto& T = X.t[link_of(s)];
+    const SphereModel::Shape& shape = model.shapes[s];
+    struct Frame {
+      int end;
+      Mask mask;
+    };
+    Frame stack[64];
+    int top = 0;
+    Mask cur = mask;
+    const float* mx = model.x.data();
+    const float* my = model.y.data();
+    const float* mz = model.z.data();
+    for (int i = shape.root; i < shape.end;) {
+      while (top > 0 && i >= stack[top - 1].end) cur = stack[--top].mask;
+      float wx[W], wy[W], wz[W];
+      for (int l = 0; l < W; ++l) {
+        wx[l] = R[0][l] * mx[i] + R[1][l] * my[i] + R[2][l] * mz[i] + T[0][l];
+        wy[l] = R[3][l] * mx[i] + R[4][l] * my[i] + R[5][l] * mz[i] + T[1][l];
+        wz[l] = R[6][l] * mx[i] + R[7][l] * my[i] + R[8][l] * mz[i] + T[2][l];
+      }
+      Mask hit = 0;
+      const float radius = model.r[i];
+      for (int l = 0; l < W; ++l) {
+        if ((cur >> l) & 1u) {
+          hit |= f.sphere_free(wx[l], wy[l], wz[l], radius) ? 0u : (1u << l);
         }
       }
+      const int next = model.skip[i];
+      if (hit == 0) {
+        i = next;
+      } else if (next == i + 1) {
+        if (leaf_hit != nullptr) *leaf_hit = i;
+        return hit;
+      } else {
+        stack[top++] = {next, cur};
+        cur = hit;
+        ++i;
+      }
     }
-    return -1;
+    return 0;
   }
 
   // Lower bound of the distance between shape s and f's content, or `best` if that is lower.
   float shape_clearance(const Pose3f& X, int s, const DistanceField& f, float best) const {
-    const SphereModel::Node& shape = model.shapes[s];
-    float c[3];
-    X.apply(shape.c_L, c);
-    if (f.lower_bound(c[0], c[1], c[2]) - shape.radius >= best) return best;
-    float wx[kChunk], wy[kChunk], wz[kChunk];
-    for (int b = shape.first; b < shape.first + shape.count; ++b) {
-      const SphereModel::Node& block = model.blocks[b];
-      X.apply(block.c_L, c);
-      if (f.lower_bound(c[0], c[1], c[2]) - block.radius >= best) continue;
-      const int end = block.first + block.count;
-      for (int start = block.first; start < end; start += kChunk) {
-        const int n = std::min(kChunk, end - start);
-        X.apply(&model.x[start], &model.y[start], &model.z[start], n, wx, wy, wz);
-        for (int i = 0; i < n; ++i) {
-          best = std::min(best, f.lower_bound(wx[i], wy[i], wz[i]) - model.r[start + i]);
-        }
+    const SphereModel::Shape& shape = model.shapes[s];
+    for (int i = shape.root; i < shape.end;) {
+      float c[3];
+      X.apply(Eigen::Vector3f(model.x[i], model.y[i], model.z[i]), c);
+      const float lb = f.lower_bound(c[0], c[1], c[2]) - model.r[i];
+      if (lb >= best) {
+        i = model.skip[i];
+      } else {
+        if (model.is_leaf(i)) best = lb;
+        ++i;
       }
     }
     return best;
   }
 
   // Self distance lower bound between shapes a and b (leaf spheres), or `best` if lower; with
-  // stop_at_contact it returns as soon as two leaves overlap (value <= 0).
+  // stop_at_contact it returns as soon as two leaves overlap (value <= 0). Descends both trees
+  // together, always into the larger of the two spheres.
   float pair_clearance(const LinkPoses3f& X, int a, int b, float best, bool stop_at_contact) const {
-    const SphereModel::Node& sa = model.shapes[a];
-    const SphereModel::Node& sb = model.shapes[b];
-    const Pose3f& Xa = X[static_cast<int>(sa.link)];
-    const Pose3f& Xb = X[static_cast<int>(sb.link)];
-    float ca[3], cb[3];
-    Xa.apply(sa.c_L, ca);
-    Xb.apply(sb.c_L, cb);
-    if (std::sqrt(dist2(ca, cb)) - sa.radius - sb.radius >= best) return best;
-    thread_local LeafBuffer la, lb;
-    for (int i = sa.first; i < sa.first + sa.count; ++i) {
-      const SphereModel::Node& ba = model.blocks[i];
-      Xa.apply(ba.c_L, ca);
-      bool filled = false;
-      for (int j = sb.first; j < sb.first + sb.count; ++j) {
-        const SphereModel::Node& bb = model.blocks[j];
-        Xb.apply(bb.c_L, cb);
-        if (std::sqrt(dist2(ca, cb)) - ba.radius - bb.radius >= best) continue;
-        if (!filled) {
-          la.fill(model, Xa, ba);
-          filled = true;
-        }
-        lb.fill(model, Xb, bb);
-        for (int u = 0; u < ba.count; ++u) {
-          const float pu[3] = {la.x[u], la.y[u], la.z[u]};
-          const float ru = model.r[ba.first + u];
-          // A leaf of a farther than `best` from b's block sphere cannot lower it.
-          const float reach = best + ru + bb.radius;
-          if (reach > 0.0f && dist2(pu, cb) >= reach * reach) continue;
-          for (int v = 0; v < bb.count; ++v) {
-            const float lim = best + ru + model.r[bb.first + v];
-            const float dx = pu[0] - lb.x[v], dy = pu[1] - lb.y[v], dz = pu[2] - lb.z[v];
-            const float d2 = dx * dx + dy * dy + dz * dz;
-            if (lim > 0.0f && d2 >= lim * lim) continue;
-            best = std::min(best, std::sqrt(d2) - ru - model.r[bb.first + v]);
-            if (stop_at_contact && best <= 0.0f) return best;
-          }
-        }
+    const Pose3f& Xa = X[link_of(a)];
+    const Pose3f& Xb = X[link_of(b)];
+    std::pair<int, int> stack[256];
+    int top = 0;
+    stack[top++] = {model.shapes[a].root, model.shapes[b].root};
+    while (top > 0) {
+      const auto [na, nb] = stack[--top];
+      float ca[3], cb[3];
+      Xa.apply(Eigen::Vector3f(model.x[na], model.y[na], model.z[na]), ca);
+      Xb.apply(Eigen::Vector3f(model.x[nb], model.y[nb], model.z[nb]), cb);
+      const float d = std::sqrt(dist2(ca, cb)) - model.r[na] - model.r[nb];
+      if (d >= best) continue;
+      const bool leaf_a = model.is_leaf(na), leaf_b = model.is_leaf(nb);
+      if (leaf_a && leaf_b) {
+        best = d;
+        if (stop_at_contact && best <= 0.0f) return best;
+        continue;
       }
+      const bool split_a = !leaf_a && (leaf_b || model.r[na] >= model.r[nb]);
+      const int n = split_a ? na : nb;
+      if (top + 2 > 256) {
+        // Deeper than the stack: refine the other way round at most once more (never with
+        // these shapes, whose trees are shallow); fall back to the bound at hand.
+        best = std::min(best, d);
+        continue;
+      }
+      const int first = n + 1, second = model.skip[first];
+      if (second < model.skip[n])
+        stack[top++] = split_a ? std::make_pair(second, nb) : std::make_pair(na, second);
+      stack[top++] = split_a ? std::make_pair(first, nb) : std::make_pair(na, first);
     }
     return best;
   }
@@ -275,30 +321,70 @@ struct FastWorld::Impl {
   // Shapes a and b may touch: two boxes by the exact separating-axis test (with 10 um of
   // slack, so rounding never hides a contact FCL reports), anything else by their leaves.
   bool pair_touches(const LinkPoses3f& X, int a, int b) const {
+    if (is_box[a] && is_box[b]) {
+      return obb_overlap(world_box(X[link_of(a)], a), world_box(X[link_of(b)], b), 1e-5f);
+    }
     constexpr float kTouch_m = 1e-5f;
-    const SphereModel::Node& sa = model.shapes[a];
-    const SphereModel::Node& sb = model.shapes[b];
-    float ca[3], cb[3];
-    X[static_cast<int>(sa.link)].apply(sa.c_L, ca);
-    X[static_cast<int>(sb.link)].apply(sb.c_L, cb);
-    const float reach = sa.radius + sb.radius + kTouch_m;
-    if (dist2(ca, cb) >= reach * reach) return false;
-    if (is_box[a] && is_box[b]) return obb_overlap(world_box(X, a), world_box(X, b), 1e-5f);
     return pair_clearance(X, a, b, kTouch_m, true) < kTouch_m;
   }
 
-  bool valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
-    LinkPoses3f X;
-    fk(q, &X);
-    for (int s : env_shapes) {
-      if (shape_hit(X[static_cast<int>(model.shapes[s].link)], s, field_for(s, allow)) >= 0) {
-        return false;
+  // Self collision of the lanes in `mask`: the shapes' root spheres of every lane in one
+  // vectorised pass, per pair their distance, the exact test only in the lanes where they
+  // overlap.
+  template <int W>
+  Mask self_hits(const PosesW<W>& X, Mask mask) const {
+    constexpr float kTouch_m = 1e-5f;
+    constexpr int kMaxShapes = 32;
+    float c[kMaxShapes][3][W];
+    const int shapes = std::min<int>(kMaxShapes, static_cast<int>(model.shapes.size()));
+    for (int s = 0; s < shapes; ++s) {
+      const int link = link_of(s), root = model.shapes[s].root;
+      for (int k = 0; k < 3; ++k) {
+        for (int l = 0; l < W; ++l) {
+          c[s][k][l] = X.r[link][3 * k][l] * model.x[root] +
+                       X.r[link][3 * k + 1][l] * model.y[root] +
+                       X.r[link][3 * k + 2][l] * model.z[root] + X.t[link][k][l];
+        }
       }
     }
     for (const auto& [a, b] : self_pairs) {
-      if (pair_touches(X, a, b)) return false;
+      const float reach = model.r[model.shapes[a].root] + model.r[model.shapes[b].root] + kTouch_m;
+      Mask near = 0;
+      for (int l = 0; l < W; ++l) {
+        float d2 = 0.0f;
+        if (a < shapes && b < shapes) {
+          for (int k = 0; k < 3; ++k) d2 += (c[a][k][l] - c[b][k][l]) * (c[a][k][l] - c[b][k][l]);
+        }
+        near |= d2 < reach * reach ? (1u << l) : 0u;
+      }
+      near &= mask;
+      for (int l = 0; near != 0 && l < W; ++l) {
+        if (!((near >> l) & 1u)) continue;
+        LinkPoses3f lane;
+        lane[link_of(a)] = X.lane(link_of(a), l);
+        lane[link_of(b)] = X.lane(link_of(b), l);
+        if (pair_touches(lane, a, b)) return 1u << l;
+      }
     }
-    return true;
+    return 0;
+  }
+
+  // The lanes of `mask` that are not valid (0: all valid), exiting at the first found.
+  template <int W>
+  Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask,
+                     const ContactAllowance& allow) const {
+    PosesW<W> X;
+    fk<W>(q, &X);
+    for (int s : env_shapes) {
+      if (const Mask hit = shape_hits<W>(X, s, field_for(s, allow), mask)) return hit;
+    }
+    return self_hits<W>(X, mask);
+  }
+
+  bool valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
+    float qf[kNumJoints][1];
+    for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
+    return invalid_lanes<1>(qf, 1u, allow) == 0;
   }
 };
 
@@ -349,7 +435,7 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   for (const Eigen::Vector4d& q :
        {Eigen::Vector4d(0.3, 0.2, 1.1, 0.7), Eigen::Vector4d(-2.0, -0.4, 2.0, -0.5)}) {
     LinkPoses3f X;
-    m.fk(q, &X);
+    m.fk1(q, &X);
     const LinkPoses ref = robot.forward_kinematics(q);
     for (int i = 0; i < kNumLinks; ++i) {
       const Eigen::Isometry3d X_WL = X_WB * ref[i];
@@ -398,17 +484,20 @@ bool FastWorld::do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& al
 void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
                          CollisionResult* out) const {
   const Impl& m = *impl_;
+  float qf[kNumJoints][1];
+  for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
+  PosesW<1> X1;
+  m.fk<1>(qf, &X1);
   LinkPoses3f X;
-  m.fk(q, &X);
+  for (int i = 0; i < kNumLinks; ++i) X[i] = X1.lane(i, 0);
   const auto& shapes = robot().collision_shapes();
   for (int s : m.env_shapes) {
-    const Pose3f& Xs = X[static_cast<int>(m.model.shapes[s].link)];
-    const int leaf = m.shape_hit(Xs, s, m.field_for(s, allow));
-    if (leaf < 0) continue;
+    int leaf = -1;
+    if (m.shape_hits<1>(X1, s, m.field_for(s, allow), 1u, &leaf) == 0) continue;
     Contact contact;
     contact.robot_part = shapes[s].name;
     float c[3];
-    Xs.apply(Eigen::Vector3f(m.model.x[leaf], m.model.y[leaf], m.model.z[leaf]), c);
+    X[m.link_of(s)].apply(Eigen::Vector3f(m.model.x[leaf], m.model.y[leaf], m.model.z[leaf]), c);
     contact.p_W = Eigen::Vector3d(c[0], c[1], c[2]);
     const bool terrain_only =
         m.obstacles && m.obstacles->sphere_free(c[0], c[1], c[2], m.model.r[leaf]);
@@ -421,8 +510,9 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
     contact.robot_part = shapes[a].name;
     contact.other = shapes[b].name;
     contact.self = true;
+    const int root = m.model.shapes[a].root;
     float c[3];
-    X[static_cast<int>(m.model.shapes[a].link)].apply(m.model.shapes[a].c_L, c);
+    X[m.link_of(a)].apply(Eigen::Vector3f(m.model.x[root], m.model.y[root], m.model.z[root]), c);
     contact.p_W = Eigen::Vector3d(c[0], c[1], c[2]);
     out->contacts.push_back(std::move(contact));
   }
@@ -439,11 +529,10 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
 double FastWorld::do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
   const Impl& m = *impl_;
   LinkPoses3f X;
-  m.fk(q, &X);
+  m.fk1(q, &X);
   float best = std::numeric_limits<float>::infinity();
   for (int s : m.env_shapes) {
-    best = m.shape_clearance(X[static_cast<int>(m.model.shapes[s].link)], s, m.field_for(s, allow),
-                             best);
+    best = m.shape_clearance(X[m.link_of(s)], s, m.field_for(s, allow), best);
     if (best <= 0.0f) return 0.0;
   }
   for (const auto& [a, b] : m.self_pairs) {
@@ -470,31 +559,48 @@ PointProximity FastWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const 
 
 bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
                                    int segments, const ContactAllowance& allow) const {
-  // q1 first, then midpoints of ever finer halves, in one call and without the per-check
-  // overhead of is_valid (limits hold on the whole segment: they are a box).
-  uint64_t checks = 1;
-  bool ok = impl_->valid(q1, allow);
-  if (ok && segments >= 2) {
-    const Eigen::Vector4d dq = (q1 - q0) / segments;
-    // Bisection order without a queue: at level L the odd multiples of segments / 2^L.
-    std::vector<char> done(static_cast<size_t>(segments) + 1, 0);
+  // The configurations q0 + i / segments (q1 - q0), i = 1 .. segments, in bisection order (q1,
+  // then the midpoints of ever finer halves), checked kPacket at a time in one fused FK and
+  // sphere-tree pass (VAMP's several configurations per call), without the per-check overhead
+  // of is_valid (limits hold on the whole segment: they are a box). A packet with a lane in
+  // collision ends the check.
+  constexpr int kPacket = 8;
+  thread_local std::vector<int> order;
+  thread_local std::vector<char> done;
+  order.clear();
+  order.push_back(segments);
+  if (segments >= 2) {
+    done.assign(static_cast<size_t>(segments) + 1, 0);
     done[0] = done[segments] = 1;
-    for (int step = segments; step > 1 && ok;) {
+    // Bisection order without a queue: at level L the odd multiples of segments / 2^L.
+    for (int step = segments; step > 1;) {
       const int half = step / 2;
-      for (int lo = 0; lo < segments && ok; lo += step) {
+      for (int lo = 0; lo < segments; lo += step) {
         const int mid = std::min(lo + half, segments);
         if (done[mid]) continue;
         done[mid] = 1;
-        ++checks;
-        ok = impl_->valid(q0 + mid * dq, allow);
+        order.push_back(mid);
       }
       step = half;
     }
-    for (int i = 1; i < segments && ok; ++i) {
-      if (done[i]) continue;
-      ++checks;
-      ok = impl_->valid(q0 + i * dq, allow);
+    for (int i = 1; i < segments; ++i) {
+      if (!done[i]) order.push_back(i);
     }
+  }
+  const Eigen::Vector4d dq = (q1 - q0) / segments;
+  uint64_t checks = 0;
+  bool ok = true;
+  for (size_t first = 0; first < order.size() && ok; first += kPacket) {
+    const int n = static_cast<int>(std::min<size_t>(kPacket, order.size() - first));
+    float q[kNumJoints][kPacket];
+    for (int l = 0; l < kPacket; ++l) {
+      const int i = order[first + std::min(l, n - 1)];
+      const Eigen::Vector4d qi = i == segments ? q1 : Eigen::Vector4d(q0 + i * dq);
+      for (int j = 0; j < kNumJoints; ++j) q[j][l] = static_cast<float>(qi(j));
+    }
+    const Mask mask = n == 32 ? ~0u : (1u << n) - 1u;
+    checks += static_cast<uint64_t>(n);
+    ok = impl_->invalid_lanes<kPacket>(q, mask, allow) == 0;
   }
   count_checks(checks);
   return ok;

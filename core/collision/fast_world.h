@@ -6,11 +6,16 @@
 /// planning", ICRA 2024).
 ///
 /// Per configuration: forward kinematics of the four joints in one pass (float link poses), then
-/// for every shape its bounding sphere, only if that is not certainly free its block spheres,
-/// only then its leaf spheres (structure of arrays, transformed in a vectorisable loop), with
-/// an exit at the first leaf in collision. Self collision (non-adjacent links, as FclSceneWorld)
-/// is sphere against sphere through the same hierarchy. Edges are checked in bisection order
-/// inside one call.
+/// every shape's sphere tree depth first (core/collision/sphere_model.h): a node certainly free
+/// skips its subtree, a leaf not certainly free is a collision and ends the check (early exit).
+/// Self collision (non-adjacent links, as FclSceneWorld) tests the shapes' root spheres, then
+/// two boxes exactly by separating axes, other shapes by their trees.
+///
+/// Edges (is_motion_valid) are checked 8 configurations per call, in bisection order: one FK
+/// pass for the 8 (structure of arrays, lane-minor, so every product is a loop over the lanes
+/// the compiler vectorises) and one walk of each tree for the packet, descending into a node
+/// with the mask of the lanes in which it is not free (as a ray packet does). Consecutive
+/// configurations of an edge are close, so the walk costs little more than for one.
 ///
 /// Conservative by construction: every shape's volume is inside its leaves, every voxel's
 /// content inside the field's bound, so a configuration FclSceneWorld finds in collision (on the

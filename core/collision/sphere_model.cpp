@@ -8,24 +8,6 @@
 namespace backhoe {
 namespace {
 
-// Cells of an axis-aligned box of full extents `size` centred at the shape origin, split in at
-// most `max_edge` per axis; calls visit(centre_S, half_extents) for every cell.
-template <typename Visit>
-void for_each_cell(const Eigen::Vector3d& lo, const Eigen::Vector3d& size, double max_edge,
-                   Visit&& visit) {
-  Eigen::Vector3i n;
-  for (int k = 0; k < 3; ++k) n(k) = std::max(1, static_cast<int>(std::ceil(size(k) / max_edge)));
-  const Eigen::Vector3d cell = size.cwiseQuotient(n.cast<double>());
-  for (int i = 0; i < n.x(); ++i) {
-    for (int j = 0; j < n.y(); ++j) {
-      for (int k = 0; k < n.z(); ++k) {
-        const Eigen::Vector3d cell_lo = lo + Eigen::Vector3d(i, j, k).cwiseProduct(cell);
-        visit(cell_lo, cell);
-      }
-    }
-  }
-}
-
 // Distance from the z axis to the nearest point of the rectangle [lo, lo + size] in x, y.
 double axis_distance(const Eigen::Vector3d& lo, const Eigen::Vector3d& size) {
   const double dx = std::max({lo.x(), 0.0, -(lo.x() + size.x())});
@@ -33,16 +15,61 @@ double axis_distance(const Eigen::Vector3d& lo, const Eigen::Vector3d& size) {
   return std::hypot(dx, dy);
 }
 
+// Rounding to float must not shrink a sphere: pad by a float ulp-scale margin.
+constexpr double kFloatPad = 1e-5;
+
+struct Builder {
+  const LinkShape* shape = nullptr;
+  bool cylinder = false;
+  double max_leaf = 0.1;
+  int shape_index = 0;
+  SphereModel* model = nullptr;
+
+  int push(const Eigen::Vector3d& c_L, double radius) {
+    model->x.push_back(static_cast<float>(c_L.x()));
+    model->y.push_back(static_cast<float>(c_L.y()));
+    model->z.push_back(static_cast<float>(c_L.z()));
+    model->r.push_back(static_cast<float>(radius + kFloatPad));
+    model->skip.push_back(static_cast<int>(model->r.size()));
+    model->node_shape.push_back(shape_index);
+    return static_cast<int>(model->r.size()) - 1;
+  }
+
+  // The cell [lo, lo + size] in the shape frame, and its subtree; `radius` < 0 means the
+  // cell's circumscribed sphere.
+  void cell(const Eigen::Vector3d& lo, const Eigen::Vector3d& size, double radius) {
+    if (cylinder && axis_distance(lo, size) > shape->size.x()) return;
+    const Eigen::Vector3d c_L = shape->X_LS * (lo + 0.5 * size);
+    const int node = push(c_L, radius >= 0.0 ? radius : 0.5 * size.norm());
+    int axis = 0;
+    size.maxCoeff(&axis);
+    if (size(axis) > max_leaf) {
+      Eigen::Vector3d half = size;
+      half(axis) *= 0.5;
+      Eigen::Vector3d upper = lo;
+      upper(axis) += half(axis);
+      cell(lo, half, -1.0);
+      cell(upper, half, -1.0);
+    }
+    model->skip[node] = static_cast<int>(model->r.size());
+  }
+};
+
 }  // namespace
+
+size_t SphereModel::num_leaves() const {
+  size_t n = 0;
+  for (size_t i = 0; i < r.size(); ++i) n += is_leaf(static_cast<int>(i)) ? 1 : 0;
+  return n;
+}
 
 SphereModel make_sphere_model(const std::vector<LinkShape>& shapes,
                               const SphereModelOptions& options) {
-  for (double v : {options.max_leaf_m, options.max_block_m}) {
-    if (!(v > 0.0) || !std::isfinite(v)) {
-      std::ostringstream os;
-      os << "make_sphere_model: sphere bound " << v << " m, expected a positive length";
-      throw std::invalid_argument(os.str());
-    }
+  if (!(options.max_leaf_m > 0.0) || !std::isfinite(options.max_leaf_m)) {
+    std::ostringstream os;
+    os << "make_sphere_model: sphere bound " << options.max_leaf_m
+       << " m, expected a positive length";
+    throw std::invalid_argument(os.str());
   }
   SphereModel model;
   for (const LinkShape& shape : shapes) {
@@ -62,60 +89,23 @@ SphereModel make_sphere_model(const std::vector<LinkShape>& shapes,
       throw std::invalid_argument("make_sphere_model: shape '" + shape.name +
                                   "' has a non-positive size");
     }
-    const Eigen::Isometry3d& X_LS = shape.X_LS;
-    SphereModel::Node shape_node;
-    shape_node.link = shape.link;
-    shape_node.c_L = X_LS.translation().cast<float>();
-    shape_node.first = static_cast<int>(model.blocks.size());
-    double shape_radius = 0.5 * size.norm();
-    if (shape.type == LinkShape::Type::kCylinder) {
-      shape_radius = std::hypot(shape.size.x(), 0.5 * shape.size.y());
-    } else if (shape.type == LinkShape::Type::kSphere) {
-      shape_radius = shape.size.x();
-    }
-    // Rounding to float must not shrink a sphere: pad by a float ulp-scale margin.
-    constexpr double kFloatPad = 1e-5;
-    shape_node.radius = static_cast<float>(shape_radius + kFloatPad);
+    SphereModel::Shape entry;
+    entry.link = shape.link;
+    entry.root = static_cast<int>(model.r.size());
     const int shape_index = static_cast<int>(model.shapes.size());
+    Builder builder{&shape, shape.type == LinkShape::Type::kCylinder, options.max_leaf_m,
+                    shape_index, &model};
     if (shape.type == LinkShape::Type::kSphere) {
-      SphereModel::Node block = shape_node;
-      block.first = static_cast<int>(model.r.size());
-      block.count = 1;
-      model.blocks.push_back(block);
-      model.x.push_back(block.c_L.x());
-      model.y.push_back(block.c_L.y());
-      model.z.push_back(block.c_L.z());
-      model.r.push_back(block.radius);
-      model.leaf_shape.push_back(shape_index);
+      builder.push(shape.X_LS.translation(), shape.size.x());
     } else {
-      const bool cylinder = shape.type == LinkShape::Type::kCylinder;
-      const double cyl_r = shape.size.x();
-      for_each_cell(
-          -0.5 * size, size, options.max_block_m,
-          [&](const Eigen::Vector3d& block_lo, const Eigen::Vector3d& block_size) {
-            if (cylinder && axis_distance(block_lo, block_size) > cyl_r) return;
-            SphereModel::Node block;
-            block.link = shape.link;
-            block.c_L = (X_LS * (block_lo + 0.5 * block_size)).cast<float>();
-            block.radius = static_cast<float>(0.5 * block_size.norm() + kFloatPad);
-            block.first = static_cast<int>(model.r.size());
-            for_each_cell(
-                block_lo, block_size, options.max_leaf_m,
-                [&](const Eigen::Vector3d& leaf_lo, const Eigen::Vector3d& leaf_size) {
-                  if (cylinder && axis_distance(leaf_lo, leaf_size) > cyl_r) return;
-                  const Eigen::Vector3d c = X_LS * (leaf_lo + 0.5 * leaf_size);
-                  model.x.push_back(static_cast<float>(c.x()));
-                  model.y.push_back(static_cast<float>(c.y()));
-                  model.z.push_back(static_cast<float>(c.z()));
-                  model.r.push_back(static_cast<float>(0.5 * leaf_size.norm() + kFloatPad));
-                  model.leaf_shape.push_back(shape_index);
-                });
-            block.count = static_cast<int>(model.r.size()) - block.first;
-            model.blocks.push_back(block);
-          });
+      // The root of a cylinder is its own circumscribed sphere (tighter than its box's).
+      const double root_radius = shape.type == LinkShape::Type::kCylinder
+                                     ? std::hypot(shape.size.x(), 0.5 * shape.size.y())
+                                     : -1.0;
+      builder.cell(-0.5 * size, size, root_radius);
     }
-    shape_node.count = static_cast<int>(model.blocks.size()) - shape_node.first;
-    model.shapes.push_back(shape_node);
+    entry.end = static_cast<int>(model.r.size());
+    model.shapes.push_back(entry);
   }
   return model;
 }

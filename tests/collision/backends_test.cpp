@@ -127,6 +127,18 @@ std::vector<Eigen::Vector3d> surface_samples_S(const LinkShape& shape, std::mt19
   return out;
 }
 
+// True when p_L lies in node n and, below it, in some leaf whose every ancestor holds p_L too
+// (what the checker's pruning relies on); counts the leaves reached.
+bool covered_by_tree(const SphereModel& m, int n, const Eigen::Vector3f& p_L, int shape) {
+  EXPECT_EQ(m.node_shape[n], shape);
+  if ((p_L - Eigen::Vector3f(m.x[n], m.y[n], m.z[n])).norm() > m.r[n]) return false;
+  if (m.is_leaf(n)) return true;
+  for (int c = n + 1; c < m.skip[n]; c = m.skip[c]) {
+    if (covered_by_tree(m, c, p_L, shape)) return true;
+  }
+  return false;
+}
+
 TEST(SphereModel, EveryLinkSurfaceSampleIsInsideALeafOfItsShape) {
   const SphereModel model = make_sphere_model(robot().collision_shapes());
   ASSERT_EQ(model.shapes.size(), robot().collision_shapes().size());
@@ -134,28 +146,24 @@ TEST(SphereModel, EveryLinkSurfaceSampleIsInsideALeafOfItsShape) {
   int samples = 0;
   for (size_t s = 0; s < model.shapes.size(); ++s) {
     const LinkShape& shape = robot().collision_shapes()[s];
-    const SphereModel::Node& node = model.shapes[s];
-    EXPECT_EQ(node.link, shape.link);
+    const SphereModel::Shape& entry = model.shapes[s];
+    EXPECT_EQ(entry.link, shape.link);
+    ASSERT_LT(entry.root, entry.end);
+    EXPECT_EQ(model.skip[entry.root], entry.end) << shape.name;
     for (const Eigen::Vector3d& p_S : surface_samples_S(shape, rng, 3000)) {
       const Eigen::Vector3f p_L = (shape.X_LS * p_S).cast<float>();
-      EXPECT_LE((p_L - node.c_L).norm(), node.radius) << shape.name;
-      bool in_block = false, in_leaf = false;
-      for (int b = node.first; b < node.first + node.count; ++b) {
-        const SphereModel::Node& block = model.blocks[b];
-        if ((p_L - block.c_L).norm() > block.radius) continue;
-        in_block = true;
-        for (int l = block.first; l < block.first + block.count; ++l) {
-          if ((p_L - Eigen::Vector3f(model.x[l], model.y[l], model.z[l])).norm() <= model.r[l]) {
-            in_leaf = true;
-            EXPECT_EQ(model.leaf_shape[l], static_cast<int>(s));
-          }
-        }
-      }
-      EXPECT_TRUE(in_block && in_leaf) << shape.name << " sample " << p_S.transpose();
+      EXPECT_TRUE(covered_by_tree(model, entry.root, p_L, static_cast<int>(s)))
+          << shape.name << " sample " << p_S.transpose();
       ++samples;
     }
   }
   EXPECT_EQ(samples, 3000 * static_cast<int>(model.shapes.size()));
+  // Leaves are cells of at most 0.1 m per side: radius <= half the diagonal (+ float pad).
+  for (size_t i = 0; i < model.num_nodes(); ++i) {
+    if (model.is_leaf(static_cast<int>(i))) {
+      EXPECT_LE(model.r[i], 0.5 * std::sqrt(3.0) * 0.1 + 1e-4);
+    }
+  }
 }
 
 TEST(SphereModel, CoversCylindersAndSpheresAndRejectsBadBounds) {
@@ -168,15 +176,13 @@ TEST(SphereModel, CoversCylindersAndSpheresAndRejectsBadBounds) {
   shapes[1].type = LinkShape::Type::kSphere;
   shapes[1].size = Eigen::Vector3d(0.25, 0, 0);
   const SphereModel model = make_sphere_model(shapes);
+  EXPECT_EQ(model.shapes[1].end - model.shapes[1].root, 1) << "a sphere is one exact leaf";
   std::mt19937_64 rng(3);
   for (size_t s = 0; s < shapes.size(); ++s) {
     for (const Eigen::Vector3d& p_S : surface_samples_S(shapes[s], rng, 2000)) {
       const Eigen::Vector3f p = (shapes[s].X_LS * p_S).cast<float>();
-      bool covered = false;
-      for (size_t l = 0; l < model.num_leaves() && !covered; ++l) {
-        covered = (p - Eigen::Vector3f(model.x[l], model.y[l], model.z[l])).norm() <= model.r[l];
-      }
-      EXPECT_TRUE(covered) << s << ": " << p_S.transpose();
+      EXPECT_TRUE(covered_by_tree(model, model.shapes[s].root, p, static_cast<int>(s)))
+          << s << ": " << p_S.transpose();
     }
   }
   SphereModelOptions bad;
