@@ -1,0 +1,307 @@
+// The execution loop: references from the trajectory, one PID per joint, the physics step, and
+// the measurements of the ExecutionReport. Bullet stays inside SimWorld (sim_world.cpp).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+
+#include "core/collision/fcl_scene_world.h"
+#include "core/sim/execution.h"
+
+namespace backhoe {
+namespace {
+
+// The phase active at trajectory time t (the last one starting at or before t).
+const ExecutionPhase* phase_at(const std::vector<ExecutionPhase>& phases, double t) {
+  const ExecutionPhase* active = phases.empty() ? nullptr : &phases.front();
+  for (const ExecutionPhase& p : phases) {
+    if (p.t_start_s <= t + 1e-9) active = &p;
+  }
+  return active;
+}
+
+double band_violation(const ExecutionPhase& phase, double psi) {
+  if (!phase.loaded || !phase.band_psi_ref_tol_rad) return 0.0;
+  const auto [ref, tol] = *phase.band_psi_ref_tol_rad;
+  return std::max(0.0, std::abs(wrap_angle(psi - ref)) - tol);
+}
+
+}  // namespace
+
+JointController::JointController(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                                 const SimSettings& settings, const Eigen::Vector4d& effort,
+                                 double payload_kg)
+    : robot_(robot),
+      X_WB_(X_WB),
+      settings_(settings),
+      effort_(effort),
+      gains_(pid_gains(robot, settings.control, payload_kg)) {}
+
+Eigen::Vector4d JointController::update(const Eigen::Vector4d& q_ref, const Eigen::Vector4d& qd_ref,
+                                        const Eigen::Vector4d& q, const Eigen::Vector4d& qd,
+                                        double dt) {
+  Eigen::Vector4d tau_ff = Eigen::Vector4d::Zero();
+  if (settings_.control.gravity_feedforward) tau_ff = gravity_torques(robot_, X_WB_, q);
+  Eigen::Vector4d tau;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double e = q_ref(j) - q(j);
+    const double ed = qd_ref(j) - qd(j);
+    const PidGains& g = gains_[j];
+    // Integrator clamping: no integration while the output saturates in the error's direction.
+    const double unsat = tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed;
+    const bool saturated = std::abs(unsat) >= effort_(j) && unsat * e > 0;
+    if (!saturated) integral_(j) += e * dt;
+    tau(j) =
+        std::clamp(tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed, -effort_(j), effort_(j));
+  }
+  if (!settings_.hydraulics.enabled) return tau;
+  // Valve and oil lag, then the pump's flow limit on the joint rate.
+  const HydraulicSettings& h = settings_.hydraulics;
+  const double alpha = std::min(1.0, dt / std::max(h.lag_s, 1e-6));
+  actuator_ += alpha * (tau - actuator_);
+  Eigen::Vector4d out = actuator_;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double v_max = h.flow_rate_fraction * robot_.limits()[j].velocity_rad_s;
+    if (out(j) * qd(j) > 0) {
+      out(j) *= std::clamp((v_max - std::abs(qd(j))) / (0.1 * v_max), 0.0, 1.0);
+    }
+  }
+  return out;
+}
+
+ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
+                        const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
+                        uint64_t seed) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Trajectory ref = validate_trajectory(robot, trajectory, "trajectory");
+  std::vector<ExecutionPhase> phases = phases_in;
+  if (phases.empty()) {
+    ExecutionPhase carry;
+    carry.name = "carry";
+    carry.kind = PhaseKind::kCarry;
+    carry.loaded = true;
+    carry.t_start_s = ref.start_time();
+    carry.t_end_s = ref.end_time();
+    phases.push_back(carry);
+  }
+  const double dt = settings.time_step_s;
+  const auto evaluate = [&](double t, Eigen::Vector4d* q, Eigen::Vector4d* qd) {
+    Eigen::VectorXd y, yd;
+    ref.evaluate(t, &y, &yd);
+    *q = y;
+    *qd = t >= ref.end_time() ? Eigen::Vector4d::Zero() : Eigen::Vector4d(yd);
+  };
+  Eigen::Vector4d q_ref, qd_ref;
+  evaluate(ref.start_time(), &q_ref, &qd_ref);
+
+  SimWorld world(robot, scene, settings, q_ref);
+  const FclSceneWorld exact(robot, scene);
+  const double payload_kg =
+      settings.soil.bulk_density_kg_m3 * settings.soil.fill_level * bucket_struck_volume(robot);
+  JointController controller(robot, scene.robot.X_WB, settings, world.effort_limits(), payload_kg);
+
+  const ExecutionPhase* first_loaded = nullptr;
+  double dump_start = std::numeric_limits<double>::infinity();
+  for (const ExecutionPhase& p : phases) {
+    if (p.loaded && !first_loaded) first_loaded = &p;
+    if (p.kind == PhaseKind::kDump) dump_start = std::min(dump_start, p.t_start_s);
+  }
+
+  ExecutionResult result;
+  ExecutionReport& report = result.report;
+  std::vector<double> ts;
+  std::vector<Eigen::Vector4d> qs, qds;
+  std::vector<double> left_at;  // trajectory time a particle first left the bucket (inf: never)
+  std::vector<uint8_t> state;
+  double next_record_t = ref.start_time();
+  double next_clearance_t = ref.start_time();
+  double sq_err_sum = 0.0;
+  int64_t err_samples = 0;
+  // (link, body) -> (index into report.contacts, last time seen [s])
+  std::map<std::pair<int, std::string>, std::pair<size_t, double>> open_contacts;
+
+  const auto step_arm = [&](const Eigen::Vector4d& qr, const Eigen::Vector4d& qdr, double t_traj,
+                            bool measure) {
+    const Eigen::Vector4d q = world.q(), qd = world.qd();
+    const Eigen::Vector4d tau = controller.update(qr, qdr, q, qd, dt);
+    // Viscous joint damping of the URDF <dynamics> acts with the actuator torque.
+    const Eigen::Vector4d applied =
+        tau.cwiseMax(-world.effort_limits()).cwiseMin(world.effort_limits());
+    world.step(applied - world.joint_damping().cwiseProduct(qd));
+    if (!measure) return;
+    const Eigen::Vector4d q1 = world.q(), qd1 = world.qd();
+    report.energy_j += (applied.cwiseProduct(qd1)).cwiseAbs().sum() * dt;
+    const Eigen::Vector4d err = qr - q1;
+    sq_err_sum += err.squaredNorm();
+    err_samples += kNumJoints;
+    report.tracking_max_rad = std::max(report.tracking_max_rad, err.cwiseAbs().maxCoeff());
+    const ExecutionPhase* phase = phase_at(phases, t_traj);
+    const double violation = band_violation(*phase, robot.task_pose(q1).psi);
+    report.max_tilt_violation_rad = std::max(report.max_tilt_violation_rad, violation);
+    report.tilt_violation_integral_rad_s += violation * dt;
+    // Contacts of the arm with the scene, one record per episode of a (link, body) pair; an
+    // episode ends when the pair has been apart for kContactGap_s (contacts flicker).
+    constexpr double kContactGap_s = 0.25;
+    for (const SimWorld::LinkContact& c : world.arm_contacts()) {
+      if (c.link == static_cast<int>(LinkId::kBucket) && c.other == "terrain" &&
+          phase->bucket_terrain_allowed) {
+        continue;
+      }
+      const auto key = std::make_pair(c.link, c.other);
+      auto it = open_contacts.find(key);
+      if (it == open_contacts.end() || t_traj - it->second.second > kContactGap_s) {
+        SimContact rec;
+        rec.t_s = t_traj;
+        rec.robot_link = robot.link_names()[c.link];
+        rec.other = c.other;
+        rec.p_W = c.p_W;
+        rec.depth_m = c.depth_m;
+        report.contacts.push_back(rec);
+        open_contacts[key] = {report.contacts.size() - 1, t_traj};
+        it = open_contacts.find(key);
+      }
+      it->second.second = t_traj;
+      SimContact& rec = report.contacts[it->second.first];
+      rec.depth_m = std::max(rec.depth_m, c.depth_m);
+    }
+    if (t_traj + 1e-12 >= next_clearance_t) {
+      ContactAllowance allow;
+      allow.bucket_terrain = phase->bucket_terrain_allowed;
+      Eigen::Vector4d qc = q1;
+      for (int j = 0; j < kNumJoints; ++j) {
+        qc(j) = std::clamp(qc(j), robot.limits()[j].lower_rad, robot.limits()[j].upper_rad);
+      }
+      report.min_clearance_m = std::min(report.min_clearance_m, exact.clearance(qc, allow));
+      next_clearance_t += settings.clearance_period_s;
+    }
+    ts.push_back(t_traj);
+    qs.push_back(q1);
+    qds.push_back(qd1);
+  };
+
+  const auto classify = [&](double t_traj) {
+    const std::vector<Eigen::Vector3d> p = world.particle_positions();
+    for (size_t i = 0; i < p.size(); ++i) {
+      if (std::isinf(left_at[i]) && !world.in_bucket(p[i])) left_at[i] = t_traj;
+      state[i] = static_cast<uint8_t>(std::isinf(left_at[i])     ? ParticleState::kInBucket
+                                      : world.in_truck_bed(p[i]) ? ParticleState::kDelivered
+                                                                 : ParticleState::kSpilled);
+    }
+  };
+  const auto record_particles = [&](double t_traj) {
+    ParticleFrame frame;
+    frame.t_s = t_traj;
+    for (const Eigen::Vector3d& p : world.particle_positions())
+      frame.p_W.push_back(p.cast<float>());
+    frame.state = state;
+    result.particles.push_back(std::move(frame));
+  };
+
+  bool filled = false;
+  const auto fill = [&](double t_traj) {
+    filled = true;
+    world.fill_bucket(seed);
+    // Settle with the arm held at the reference of this instant; the trajectory clock waits.
+    Eigen::Vector4d qr, qdr;
+    evaluate(t_traj, &qr, &qdr);
+    const int settle_steps = static_cast<int>(std::ceil(settings.soil.settle_time_s / dt));
+    for (int k = 0; k < settle_steps; ++k) step_arm(qr, Eigen::Vector4d::Zero(), t_traj, false);
+    report.particle_count = world.remove_particles_outside_bucket();
+    report.particle_radius_m = world.particle_radius();
+    left_at.assign(report.particle_count, std::numeric_limits<double>::infinity());
+    state.assign(report.particle_count, static_cast<uint8_t>(ParticleState::kInBucket));
+    record_particles(t_traj);
+    next_record_t = t_traj + (settings.record_hz > 0 ? 1.0 / settings.record_hz : 1e300);
+  };
+
+  // The trajectory, then holding the final reference until the arm settles.
+  double t = ref.start_time();
+  const int64_t traj_steps = static_cast<int64_t>(std::ceil(ref.duration() / dt));
+  const int64_t settle_max = static_cast<int64_t>(std::ceil(settings.max_settle_s / dt));
+  double settled_at = std::numeric_limits<double>::quiet_NaN();
+  for (int64_t k = 0; k <= traj_steps + settle_max; ++k) {
+    t = ref.start_time() + static_cast<double>(k) * dt;
+    if (!filled && first_loaded && t + 1e-9 >= first_loaded->t_start_s) fill(t);
+    const ExecutionPhase* phase = phase_at(phases, t);
+    world.set_bucket_terrain_collision(!phase->bucket_terrain_allowed);
+    evaluate(t + dt, &q_ref, &qd_ref);
+    step_arm(q_ref, qd_ref, t + dt, true);
+    if (filled) {
+      classify(t + dt);
+      if (t + dt + 1e-12 >= next_record_t) {
+        record_particles(t + dt);
+        next_record_t += 1.0 / settings.record_hz;
+      }
+    }
+    if (k >= traj_steps) {
+      const bool still =
+          (q_ref - world.q()).cwiseAbs().maxCoeff() < settings.settle_tolerance_rad &&
+          world.qd().cwiseAbs().maxCoeff() < 0.02;
+      if (still) {
+        settled_at = t + dt;
+        break;
+      }
+    }
+  }
+  report.cycle_time_s = (std::isnan(settled_at) ? t + dt : settled_at) - ref.start_time();
+  // Released soil lands before it is classified; the arm holds its pose meanwhile.
+  if (filled) {
+    const int landing_steps = static_cast<int>(std::ceil(settings.landing_time_s / dt));
+    double tl = ts.back();
+    for (int k = 0; k < landing_steps; ++k) {
+      tl += dt;
+      step_arm(q_ref, Eigen::Vector4d::Zero(), tl, false);
+      ts.push_back(tl);
+      qs.push_back(world.q());
+      qds.push_back(world.qd());
+      classify(tl);
+      if (tl + 1e-12 >= next_record_t) {
+        record_particles(tl);
+        next_record_t += 1.0 / settings.record_hz;
+      }
+    }
+    if (result.particles.empty() || result.particles.back().t_s != tl) record_particles(tl);
+    int spilled = 0, delivered = 0;
+    for (size_t i = 0; i < state.size(); ++i) {
+      if (state[i] == static_cast<uint8_t>(ParticleState::kDelivered)) ++delivered;
+      if (state[i] == static_cast<uint8_t>(ParticleState::kSpilled) && left_at[i] < dump_start) {
+        ++spilled;
+      }
+    }
+    if (!state.empty()) {
+      report.spill_fraction = static_cast<double>(spilled) / state.size();
+      report.delivered_fraction = static_cast<double>(delivered) / state.size();
+    }
+  }
+  report.tracking_rms_rad = err_samples ? std::sqrt(sq_err_sum / err_samples) : 0.0;
+  report.executed_collision = !report.contacts.empty();
+  report.simulated_time_s = world.time();
+  report.steps = static_cast<int64_t>(std::llround(world.time() / dt));
+  const FailureThresholds& f = settings.failure;
+  if (report.executed_collision) {
+    report.failure = FailureMode::kCollision;
+  } else if (report.max_tilt_violation_rad > f.tilt_violation_rad) {
+    report.failure = FailureMode::kTilt;
+  } else if (report.spill_fraction > f.spill_fraction) {
+    report.failure = FailureMode::kSpill;
+  } else if (report.tracking_max_rad > f.tracking_max_rad) {
+    report.failure = FailureMode::kTracking;
+  }
+
+  // The executed joint trajectory: q and qd as simulated, qdd by differences of qd.
+  const auto n = static_cast<Eigen::Index>(ts.size());
+  Eigen::VectorXd T(n);
+  Eigen::MatrixXd Q(n, kNumJoints), QD(n, kNumJoints), QDD = Eigen::MatrixXd::Zero(n, kNumJoints);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    T(i) = ts[i];
+    Q.row(i) = qs[i].transpose();
+    QD.row(i) = qds[i].transpose();
+    if (i > 0) QDD.row(i) = (QD.row(i) - QD.row(i - 1)) / (T(i) - T(i - 1));
+  }
+  result.executed = Trajectory(T, Q, QD, QDD, Trajectory::Space::kJoint);
+  result.wall_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return result;
+}
+
+}  // namespace backhoe

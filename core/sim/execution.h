@@ -1,0 +1,276 @@
+#pragma once
+/// @file
+/// The Bullet execution harness: executes a joint-space trajectory on a btMultiBody model of the
+/// arm (built from the same URDF as the kinematics), in a world built from the same scene (terrain
+/// heightfield, static truck and obstacles from core/scene/scene_mesh.h), with soil as sphere
+/// particles in the bucket, and measures what happened (ExecutionReport).
+///
+/// Frames (Drake notation): W world (z up), B robot base, L a link frame, K the truck frame.
+/// Nothing in this header includes Bullet; core/sim is the only place that does.
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/control/trajectory.h"
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+
+namespace backhoe {
+
+/// Soil as rigid spheres. The count follows from the bucket's struck volume, the fill level, the
+/// particle radius and a random-packing fraction unless `particle_count` is given. Every particle
+/// has the mass of its share of the bulk soil: bulk_density * fill_level * V_struck / count.
+struct SoilSettings {
+  double fill_level = 0.5;             ///< fraction of the struck bucket volume filled, (0, 1.2]
+  double particle_radius_m = 0.08;     ///< sphere radius [m]
+  int particle_count = 0;              ///< 0: from the volume (see above)
+  double packing_fraction = 0.6;       ///< random close packing of equal spheres is ~0.64
+  double bulk_density_kg_m3 = 1700.0;  ///< loose moist earth / sandy gravel: 1500..1900
+  /// Coulomb friction between soil and everything (internal friction angle ~31 deg: tan = 0.6).
+  double friction = 0.6;
+  /// Bullet rolling friction (torque resisting rolling ~ coefficient * normal force * radius);
+  /// stands in for the angularity of real grains, without it spheres roll out like marbles.
+  double rolling_friction = 0.1;
+  double spinning_friction = 0.05;
+  double restitution = 0.05;  ///< soil hardly bounces
+  /// Particles are dropped into the bucket held still at the first loaded pose and settle for
+  /// this long before the trajectory clock starts [s].
+  double settle_time_s = 1.0;
+};
+
+/// Per-joint PID gains [N m / rad, N m / (rad s), N m s / rad].
+struct PidGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;
+};
+
+/// Joint control: one PID per joint, gains by pole placement on the linearised joint dynamics
+/// J_i qdd = tau (J_i the inertia about joint i at `nominal_q`, distal joints locked, loaded
+/// bucket): the closed-loop polynomial J s^3 + kd s^2 + kp s + ki is placed at (s + w_i)^3, so kd =
+/// 3 J w, kp = 3 J w^2, ki = J w^3.
+struct ControllerSettings {
+  /// Closed-loop bandwidth w_i of each joint [rad/s]: swing, boom, stick, bucket.
+  Eigen::Vector4d bandwidth_rad_s = Eigen::Vector4d(2.5, 4.0, 5.0, 8.0);
+  /// Pose at which the joint inertias are taken [rad] (the level carry pose of the shipped arm).
+  Eigen::Vector4d nominal_q = Eigen::Vector4d(0.0, 0.5236, 1.5708, 0.5236);
+  /// Adds the static gravity torques of the arm model (URDF inertials, no payload) to the PID
+  /// output; the integral term takes the payload.
+  bool gravity_feedforward = true;
+};
+
+/// Optional hydraulic actuator model: the torque the valve asks for is delivered through a
+/// first-order lag (valve spool and oil compressibility), and the pump flow limits the joint
+/// rate: the torque pushing a joint faster falls linearly to zero between 90% and 100% of
+/// flow_rate_fraction times the URDF velocity limit.
+struct HydraulicSettings {
+  bool enabled = false;
+  double lag_s = 0.12;
+  double flow_rate_fraction = 1.0;
+};
+
+/// Thresholds that decide the failure mode.
+struct FailureThresholds {
+  double tilt_violation_rad = 0.0873;  ///< 5 deg outside the loaded phase's band
+  double spill_fraction = 0.05;
+  double tracking_max_rad = 0.1;
+};
+
+struct SimSettings {
+  double time_step_s = 1.0 / 120.0;  ///< fixed physics and control step [s]
+  int solver_iterations = 10;        ///< sequential-impulse iterations per step
+  /// Let resting particles sleep (Bullet's deactivation), a large saving once soil has landed.
+  bool sleeping = true;
+  /// After the trajectory ends the reference is held until the joints have settled
+  /// (|error| < settle_tolerance_rad and |qd| < 0.02 rad/s) or for at most this long [s].
+  double max_settle_s = 2.0;
+  double settle_tolerance_rad = 0.01;
+  /// Soil keeps falling after the bucket stops: the simulation continues this long after the
+  /// arm has settled so released particles land before they are classified [s].
+  double landing_time_s = 1.0;
+  double record_hz = 10.0;  ///< particle frames per second; 0: first and final frame only
+  /// Minimum clearance is measured every this many seconds of simulated time [s].
+  double clearance_period_s = 0.1;
+  SoilSettings soil;
+  ControllerSettings control;
+  HydraulicSettings hydraulics;
+  FailureThresholds failure;
+};
+
+/// One phase of the executed trajectory, on the trajectory's time axis.
+struct ExecutionPhase {
+  std::string name;
+  PhaseKind kind = PhaseKind::kCarry;
+  bool loaded = false;
+  double t_start_s = 0.0;
+  double t_end_s = 0.0;
+  /// Bucket-angle band of a loaded phase: |psi - psi_ref| <= tolerance [rad].
+  std::optional<std::pair<double, double>> band_psi_ref_tol_rad;
+  /// The bucket may touch the ground (dig phases): such contacts are not reported.
+  bool bucket_terrain_allowed = false;
+};
+
+/// A contact of the arm with the environment seen in the simulation (the first point of each
+/// contact episode of a pair: robot link, other body).
+struct SimContact {
+  double t_s = 0.0;
+  std::string robot_link;  ///< URDF link name
+  std::string other;       ///< scene object name ("terrain", "truck", obstacle name)
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+  double depth_m = 0.0;  ///< deepest penetration seen during the episode (positive) [m]
+};
+
+enum class FailureMode { kNone, kCollision, kTilt, kSpill, kTracking };
+const char* to_string(FailureMode mode);
+
+/// What happened when a trajectory was executed. Fractions are of all soil particles.
+struct ExecutionReport {
+  /// Particles that left the bucket before the first dump phase and did not end in the truck bed.
+  double spill_fraction = 0.0;
+  /// Particles in the truck bed at the end (0 without a truck).
+  double delivered_fraction = 0.0;
+  /// Particles in the bucket at the end of the dig (bulk volume over struck volume); NaN when
+  /// the run has no dig phase with soil.
+  double fill_factor = std::numeric_limits<double>::quiet_NaN();
+  double max_tilt_violation_rad = 0.0;         ///< psi of the simulated bucket outside the band
+  double tilt_violation_integral_rad_s = 0.0;  ///< its time integral
+  double tracking_rms_rad = 0.0;               ///< RMS over time and joints of q_ref - q
+  double tracking_max_rad = 0.0;               ///< largest |q_ref - q| of any joint
+  std::vector<SimContact> contacts;
+  bool executed_collision = false;  ///< any contact was reported
+  double cycle_time_s = 0.0;        ///< from the start until the arm settled at the final reference
+  double energy_j = 0.0;            ///< integral of sum |tau_i qd_i| [J]
+  double min_clearance_m = std::numeric_limits<double>::infinity();
+  FailureMode failure = FailureMode::kNone;
+  int particle_count = 0;
+  double particle_radius_m = 0.0;
+  double simulated_time_s = 0.0;  ///< including settling and landing
+  int64_t steps = 0;
+};
+
+/// The executed trajectory and the particle record, besides the report.
+struct ParticleFrame {
+  double t_s = 0.0;
+  std::vector<Eigen::Vector3f> p_W;
+  std::vector<uint8_t> state;  ///< ParticleState values
+};
+enum class ParticleState : uint8_t { kInBucket = 0, kSpilled = 1, kDelivered = 2, kPile = 3 };
+const char* to_string(ParticleState state);
+
+struct ExecutionResult {
+  ExecutionReport report;
+  Trajectory executed;  ///< joint space, one sample per step (q, qd; qdd by differences)
+  std::vector<ParticleFrame> particles;
+  double wall_time_s = 0.0;  ///< not part of the report: it differs between runs
+};
+
+/// Inertia about each joint axis at q with the distal joints locked [kg m^2], from the URDF
+/// inertials, plus a point `payload_kg` at the bucket's centre of mass.
+Eigen::Vector4d joint_inertias(const Backhoe& robot, const Eigen::Vector4d& q, double payload_kg);
+/// Torques [N m] that hold the arm model still at q against gravity (g = 9.81 along -z of W).
+Eigen::Vector4d gravity_torques(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
+                                const Eigen::Vector4d& q);
+/// Pole-placement gains of every joint for the settings (see ControllerSettings).
+std::array<PidGains, kNumJoints> pid_gains(const Backhoe& robot, const ControllerSettings& settings,
+                                           double payload_kg);
+
+/// One PID per joint (gains from pid_gains), with the optional gravity feedforward, torque
+/// saturation at the effort limits with integrator clamping, and the optional hydraulic actuator.
+class JointController {
+ public:
+  JointController(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const SimSettings& settings,
+                  const Eigen::Vector4d& effort_limits_nm, double payload_kg);
+  /// Torque for this step [N m] from the references q_ref [rad], qd_ref [rad/s] and the measured
+  /// q, qd; dt [s] is the control period.
+  Eigen::Vector4d update(const Eigen::Vector4d& q_ref, const Eigen::Vector4d& qd_ref,
+                         const Eigen::Vector4d& q, const Eigen::Vector4d& qd, double dt);
+  const std::array<PidGains, kNumJoints>& gains() const { return gains_; }
+
+ private:
+  const Backhoe& robot_;
+  Eigen::Isometry3d X_WB_;
+  SimSettings settings_;
+  Eigen::Vector4d effort_;
+  std::array<PidGains, kNumJoints> gains_;
+  Eigen::Vector4d integral_ = Eigen::Vector4d::Zero();
+  Eigen::Vector4d actuator_ = Eigen::Vector4d::Zero();
+};
+
+/// Struck volume of the bucket [m^3]: its x-z profile (convex hull of the bucket link's plates)
+/// times the width between the side plates.
+double bucket_struck_volume(const Backhoe& robot);
+
+/// Checks a trajectory before it is executed and returns it in joint space. Throws
+/// TrajectoryError naming the source, row (1-based sample index + header: file line) and value
+/// for: a dimension other than 4, a non-finite value, non-increasing time, a joint outside its
+/// limits (by more than 1e-6 rad), or a step between samples faster than the joint's velocity
+/// limit (times 1 + rate_tolerance). A task-space trajectory is converted by the closed-form IK
+/// sample by sample (an unreachable sample is an error naming its row).
+Trajectory validate_trajectory(const Backhoe& robot, const Trajectory& trajectory,
+                               const std::string& source, double rate_tolerance = 0.05);
+
+/// The physics world: arm, terrain, truck, obstacles, soil. Exposed so tests can inspect it.
+class SimWorld {
+ public:
+  /// Builds the world with the arm at q0 (held by its controller once stepping).
+  SimWorld(const Backhoe& robot, const Scene& scene, const SimSettings& settings,
+           const Eigen::Vector4d& q0);
+  ~SimWorld();
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  /// Joint positions [rad] and velocities [rad/s] of the simulated arm.
+  Eigen::Vector4d q() const;
+  Eigen::Vector4d qd() const;
+  /// Pose in W of each link frame (LinkId order, kBucketTip from the bucket) as Bullet has it.
+  LinkPoses link_poses_W() const;
+  /// Drops `count` particles (0: SoilSettings) into the bucket at its current pose; seeded.
+  void fill_bucket(uint64_t seed, int count = 0);
+  int particle_count() const;
+  double particle_radius() const;
+  /// Particle centres in W [m].
+  std::vector<Eigen::Vector3d> particle_positions() const;
+  /// True when p_W lies inside the bucket's container (heap above the mouth included).
+  bool in_bucket(const Eigen::Vector3d& p_W) const;
+  /// True when p_W lies inside the truck bed (to 0.5 m above the rim); false without a truck.
+  bool in_truck_bed(const Eigen::Vector3d& p_W) const;
+
+  /// Removes particles outside the bucket (those that rolled off while settling); returns how
+  /// many are left.
+  int remove_particles_outside_bucket();
+  /// Whether the bucket collides with the terrain. Off in dig phases: there the terrain stands
+  /// for diggable soil, which yields to the bucket (its resistance is not modelled).
+  void set_bucket_terrain_collision(bool enabled);
+
+  /// Applies joint torques [N m] (clamped to the URDF effort limits) for one step and steps.
+  void step(const Eigen::Vector4d& tau);
+  double time() const;
+  /// Contacts of arm links with scene bodies at the current step (points with depth >= 0).
+  struct LinkContact {
+    int link = 0;  ///< LinkId value
+    std::string other;
+    Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+    double depth_m = 0.0;
+  };
+  std::vector<LinkContact> arm_contacts() const;
+  /// Torque limits [N m] and joint viscous damping [N m s / rad] from the URDF.
+  const Eigen::Vector4d& effort_limits() const;
+  const Eigen::Vector4d& joint_damping() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Executes `trajectory` (validated first, see validate_trajectory) on `scene` with `robot`.
+/// Without phases, the whole trajectory is one loaded carry without a band. With a loaded phase,
+/// the bucket is filled at the start of the first loaded phase and the soil settles first.
+/// Same inputs and seed give the same report.
+ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
+                        const std::vector<ExecutionPhase>& phases, const SimSettings& settings,
+                        uint64_t seed);
+
+}  // namespace backhoe

@@ -1,0 +1,282 @@
+// Physics checks of the Bullet execution harness (issue 7): tests that would catch a fake.
+// Particle counts are the defaults the benchmarks use (radius 8 cm, fill 0.5: ~120 spheres).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/scene/scene.h"
+#include "core/sim/execution.h"
+#include "tests/support/test_worlds.h"
+
+namespace backhoe {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kDeg = M_PI / 180.0;
+
+Scene loading_scene() {
+  return load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
+}
+
+// Minimum-jerk moves between way-points, `durations[i]` seconds each, sampled at 50 Hz.
+Trajectory moves(const std::vector<Eigen::Vector4d>& points, const std::vector<double>& durations) {
+  std::vector<double> ts;
+  std::vector<Eigen::Vector4d> qs;
+  double t0 = 0.0;
+  ts.push_back(0.0);
+  qs.push_back(points[0]);
+  for (size_t s = 0; s + 1 < points.size(); ++s) {
+    const int n = std::max(1, static_cast<int>(std::ceil(durations[s] * 50)));
+    for (int i = 1; i <= n; ++i) {
+      const double t = durations[s] * i / n;
+      Eigen::VectorXd y, yd, ydd;
+      minimum_jerk(points[s], points[s + 1], durations[s], t, &y, &yd, &ydd);
+      ts.push_back(t0 + t);
+      qs.push_back(y);
+    }
+    t0 += durations[s];
+  }
+  Eigen::VectorXd T(ts.size());
+  Eigen::MatrixXd Q(ts.size(), 4);
+  for (size_t i = 0; i < ts.size(); ++i) {
+    T(i) = ts[i];
+    Q.row(i) = qs[i].transpose();
+  }
+  return Trajectory::from_positions(T, Q);
+}
+
+Eigen::Vector4d deg(double a, double b, double c, double d) {
+  return Eigen::Vector4d(a, b, c, d) * kDeg;
+}
+
+// In-bucket fraction at the end of a run.
+double kept_fraction(const ExecutionResult& r) {
+  const ParticleFrame& last = r.particles.back();
+  int in = 0;
+  for (uint8_t s : last.state) in += s == static_cast<uint8_t>(ParticleState::kInBucket);
+  return static_cast<double>(in) / last.state.size();
+}
+
+TEST(SimWorld, BulletLinkPosesMatchKinematics) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  for (const Eigen::Vector4d& q :
+       {deg(0, 30, 90, 30), deg(-70, -10, 60, -40), deg(120, 50, 140, 75)}) {
+    SimWorld world(robot, scene, SimSettings{}, q);
+    const LinkPoses X_sim = world.link_poses_W();
+    const LinkPoses X_B = robot.forward_kinematics(q);
+    for (int k = 0; k < kNumLinks; ++k) {
+      const Eigen::Isometry3d X_W = scene.robot.X_WB * X_B[k];
+      EXPECT_LT((X_sim[k].translation() - X_W.translation()).norm(), 1e-4) << "link " << k;
+      EXPECT_LT((X_sim[k].linear() - X_W.linear()).norm(), 1e-4) << "link " << k;
+    }
+    EXPECT_LT((world.q() - q).norm(), 1e-6);
+  }
+}
+
+TEST(SimModel, GainsFromPolePlacementArePositiveAndScaleWithInertia) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const ControllerSettings c;
+  const Eigen::Vector4d J = joint_inertias(robot, c.nominal_q, 0.0);
+  const Eigen::Vector4d J_loaded = joint_inertias(robot, c.nominal_q, 900.0);
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_GT(J(j), 0.0);
+    EXPECT_GT(J_loaded(j), J(j));
+  }
+  // The swing carries the whole arm and house: the largest inertia, the bucket the smallest.
+  EXPECT_GT(J(0), J(1));
+  EXPECT_GT(J(2), J(3));
+  const auto g = pid_gains(robot, c, 0.0);
+  for (int j = 0; j < 4; ++j) {
+    const double w = c.bandwidth_rad_s(j);
+    EXPECT_NEAR(g[j].kp, 3 * J(j) * w * w, 1e-6 * g[j].kp);
+    EXPECT_NEAR(g[j].ki, J(j) * w * w * w, 1e-6 * g[j].ki);
+    EXPECT_NEAR(g[j].kd, 3 * J(j) * w, 1e-6 * g[j].kd);
+  }
+  EXPECT_NEAR(bucket_struck_volume(robot), 0.866, 0.01);
+}
+
+TEST(SimModel, GravityTorquesHoldTheArmInBullet) {
+  // Feedforward alone (no PID) must nearly hold the unloaded arm: the model and Bullet agree.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Eigen::Vector4d q0 = deg(0, 30, 90, 30);
+  SimWorld world(robot, scene, SimSettings{}, q0);
+  for (int k = 0; k < 60; ++k) world.step(gravity_torques(robot, scene.robot.X_WB, world.q()));
+  EXPECT_LT((world.q() - q0).cwiseAbs().maxCoeff(), 0.01);
+  SimWorld falling(robot, scene, SimSettings{}, q0);
+  for (int k = 0; k < 60; ++k) falling.step(Eigen::Vector4d::Zero());
+  EXPECT_GT((falling.q() - q0).cwiseAbs().maxCoeff(), 0.05);  // without it the arm drops
+}
+
+TEST(Execute, LevelCarryKeepsTheSoil) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  // A 60 deg swing at a level bucket over 5 s (peak 0.39 rad/s, below half the swing limit).
+  const Trajectory traj = moves({deg(0, 30, 90, 30), deg(-60, 30, 90, 30)}, {5.0});
+  const ExecutionResult r = execute(robot, scene, traj, {}, SimSettings{}, 7);
+  EXPECT_GT(r.report.particle_count, 100);
+  EXPECT_GE(kept_fraction(r), 0.98);
+  EXPECT_LE(r.report.spill_fraction, 0.02);
+  EXPECT_LT(r.report.tracking_max_rad, 0.05);
+  EXPECT_FALSE(r.report.executed_collision);
+  EXPECT_GT(r.report.energy_j, 0.0);
+  EXPECT_GE(r.report.cycle_time_s, 5.0);
+  EXPECT_GT(r.report.min_clearance_m, 0.1);
+}
+
+TEST(Execute, DumpReleasesTheSoil) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  // Open the bucket from level to psi = 140 deg (stick out, bucket uncurled) over 3 s.
+  const Trajectory traj = moves({deg(0, 30, 90, 30), deg(0, 30, 50, -60)}, {4.0});
+  ExecutionPhase dump;
+  dump.name = "dump";
+  dump.kind = PhaseKind::kDump;
+  dump.loaded = true;
+  dump.t_start_s = 0.0;
+  dump.t_end_s = traj.end_time();
+  const ExecutionResult r = execute(robot, scene, traj, {dump}, SimSettings{}, 7);
+  EXPECT_LE(kept_fraction(r), 0.10);
+  EXPECT_EQ(r.report.spill_fraction, 0.0);  // released in the dump phase: not spill
+}
+
+// The same fast swing (70 deg in 2.6 s, peak 0.85 rad/s) with the bucket level and tilted
+// 25 deg towards the cutting edge.
+double swing_spill(double tilt_deg) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Trajectory traj =
+      moves({deg(0, 30, 90, 30 + tilt_deg), deg(70, 30, 90, 30 + tilt_deg)}, {2.6});
+  return execute(robot, scene, traj, {}, SimSettings{}, 11).report.spill_fraction;
+}
+
+TEST(Execute, TiltedFastSwingSpillsMoreThanLevel) {
+  const double level = swing_spill(0.0);
+  const double tilted = swing_spill(25.0);
+  EXPECT_GT(tilted, level + 0.05) << "level " << level << ", tilted " << tilted;
+}
+
+TEST(Execute, JointStepResponseSettles) {
+  // A 0.05 rad step of the reference of each joint in turn, loaded bucket at the carry pose:
+  // settles (within 2% of the step) in the time the triple pole predicts, with bounded overshoot.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  SimSettings settings;
+  const Eigen::Vector4d q0 = deg(0, 30, 90, 30);
+  for (int j = 0; j < 4; ++j) {
+    SimWorld world(robot, scene, settings, q0);
+    JointController pid(robot, scene.robot.X_WB, settings, world.effort_limits(), 0.0);
+    const double dt = settings.time_step_s;
+    for (int k = 0; k < 120; ++k)
+      world.step(pid.update(q0, Eigen::Vector4d::Zero(), world.q(), world.qd(), dt));
+    Eigen::Vector4d q_ref = world.q();
+    const double start = q_ref(j);
+    q_ref(j) += 0.05;
+    double overshoot = 0.0, settled_at = -1.0;
+    const double w = settings.control.bandwidth_rad_s(j);
+    for (int k = 0; k < static_cast<int>(12.0 / w / dt); ++k) {
+      world.step(pid.update(q_ref, Eigen::Vector4d::Zero(), world.q(), world.qd(), dt));
+      const double y = (world.q()(j) - start) / 0.05;
+      overshoot = std::max(overshoot, y - 1.0);
+      if (std::abs(y - 1.0) > 0.02)
+        settled_at = -1.0;
+      else if (settled_at < 0)
+        settled_at = (k + 1) * dt;
+    }
+    // (s + w)^3 with the PID zero at -w/3: 2% settling ~ 8/w, overshoot ~ 35% in theory.
+    EXPECT_GT(settled_at, 0.0) << "joint " << j;
+    EXPECT_LT(settled_at, 9.0 / w) << "joint " << j;
+    EXPECT_LT(overshoot, 0.45) << "joint " << j;
+  }
+}
+
+TEST(Execute, HoldingStillKeepsTrackingBounded) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Trajectory traj = moves({deg(0, 30, 90, 30), deg(0, 30, 90, 30)}, {3.0});
+  const ExecutionResult r = execute(robot, scene, traj, {}, SimSettings{}, 3);
+  EXPECT_LT(r.report.tracking_max_rad, 0.01);
+  EXPECT_LT(r.report.tracking_rms_rad, 0.003);
+}
+
+TEST(Execute, TrajectoryThroughTheTruckWallReportsAContact) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  // The truck stands at swing -90 deg; a low reach swung through it.
+  const Trajectory traj = moves({deg(-40, 25, 70, 30), deg(-110, 25, 70, 30)}, {4.0});
+  const ExecutionResult r = execute(robot, scene, traj, {}, SimSettings{}, 5);
+  ASSERT_TRUE(r.report.executed_collision);
+  EXPECT_EQ(r.report.failure, FailureMode::kCollision);
+  bool truck = false;
+  for (const SimContact& c : r.report.contacts) truck = truck || c.other == "truck";
+  EXPECT_TRUE(truck);
+  EXPECT_EQ(r.report.min_clearance_m, 0.0);
+}
+
+TEST(Execute, SameSeedSameReport) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Trajectory traj = moves({deg(0, 30, 90, 30), deg(-40, 35, 85, 25)}, {3.0});
+  const ExecutionReport a = execute(robot, scene, traj, {}, SimSettings{}, 42).report;
+  const ExecutionReport b = execute(robot, scene, traj, {}, SimSettings{}, 42).report;
+  EXPECT_EQ(a.spill_fraction, b.spill_fraction);
+  EXPECT_EQ(a.tracking_rms_rad, b.tracking_rms_rad);
+  EXPECT_EQ(a.tracking_max_rad, b.tracking_max_rad);
+  EXPECT_EQ(a.energy_j, b.energy_j);
+  EXPECT_EQ(a.cycle_time_s, b.cycle_time_s);
+  EXPECT_EQ(a.min_clearance_m, b.min_clearance_m);
+  EXPECT_EQ(a.particle_count, b.particle_count);
+  EXPECT_EQ(a.contacts.size(), b.contacts.size());
+  EXPECT_EQ(a.steps, b.steps);
+}
+
+TEST(Validate, RejectsWrongRobotLimitsAndRates) {
+  const Backhoe robot = testing::shipped_backhoe();
+  Eigen::VectorXd ts(2);
+  ts << 0.0, 1.0;
+  Eigen::MatrixXd three(2, 3);
+  three.setZero();
+  EXPECT_THAT([&] { validate_trajectory(robot, Trajectory::from_positions(ts, three), "f.csv"); },
+              ::testing::ThrowsMessage<TrajectoryError>(HasSubstr("3 dimensions, expected 4")));
+  Eigen::MatrixXd q(2, 4);
+  q.row(0) = deg(0, 30, 90, 30).transpose();
+  q.row(1) = deg(0, 30, 170, 30).transpose();  // stick beyond 145 deg
+  EXPECT_THAT([&] { validate_trajectory(robot, Trajectory::from_positions(ts, q), "f.csv"); },
+              ::testing::ThrowsMessage<TrajectoryError>(AllOf(
+                  HasSubstr("f.csv: row 2"), HasSubstr("joint 'stick'"), HasSubstr("limits"))));
+  q.row(1) = deg(60, 30, 90, 30).transpose();  // 1.05 rad in 1 s, limit 0.9 rad/s
+  EXPECT_THAT([&] { validate_trajectory(robot, Trajectory::from_positions(ts, q), "f.csv"); },
+              ::testing::ThrowsMessage<TrajectoryError>(
+                  AllOf(HasSubstr("row 2"), HasSubstr("joint 'swing'"), HasSubstr("rate limit"))));
+  q.row(1) = deg(40, 30, 90, 30).transpose();
+  EXPECT_NO_THROW(validate_trajectory(robot, Trajectory::from_positions(ts, q), "f.csv"));
+}
+
+TEST(Validate, TaskSpaceTrajectoriesGoThroughTheIk) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Eigen::Vector4d q0 = deg(0, 30, 90, 30), q1 = deg(10, 32, 88, 28);
+  Eigen::VectorXd ts(2);
+  ts << 0.0, 2.0;
+  Eigen::MatrixXd y(2, 4);
+  for (int i = 0; i < 2; ++i) {
+    const TaskPose p = robot.task_pose(i ? q1 : q0);
+    y.row(i) << p.p.x(), p.p.y(), p.p.z(), p.psi;
+  }
+  const Trajectory joint = validate_trajectory(
+      robot, Trajectory::from_positions(ts, y, Trajectory::Space::kTask), "task.csv");
+  EXPECT_EQ(joint.space(), Trajectory::Space::kJoint);
+  EXPECT_LT((joint.ys().row(1).transpose() - q1).norm(), 1e-6);
+  y(1, 0) = 40.0;  // out of reach
+  EXPECT_THAT(
+      [&] {
+        validate_trajectory(robot, Trajectory::from_positions(ts, y, Trajectory::Space::kTask),
+                            "task.csv");
+      },
+      ::testing::ThrowsMessage<TrajectoryError>(HasSubstr("row 2")));
+}
+
+}  // namespace
+}  // namespace backhoe
