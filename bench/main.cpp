@@ -5,6 +5,7 @@
 //   backhoe-bench run --scene F --planner P --seed N --out DIR   plan every phase, write results
 //   backhoe-bench demo generate [--scene F] [--out DIR] [--seed N]   DMP demonstrations
 //   backhoe-bench perceive --scene F --out DIR [--frames N --sweep-deg D]   sensors -> .bt map
+//   backhoe-bench export --trial DIR [--out DIR]   failure meshes, manifest and 3D viewer
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "bench/demo_command.h"
+#include "bench/export_command.h"
 #include "bench/perceive_command.h"
 #include "bench/run_trial.h"
 #include "core/collision/fcl_scene_world.h"
@@ -175,6 +177,9 @@ int main(int argc, char** argv) {
                        "Swing swept from the initial pose over the frames [deg]");
   perceive->add_option("--resolution", perceive_options.resolution_m, "Map resolution [m]");
 
+  ExportCommandOptions export_options;
+  auto* export_cmd = add_export_command(&app, &export_options);
+
   // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
   // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
 
@@ -194,6 +199,7 @@ int main(int argc, char** argv) {
     if (planners->parsed()) return cmd_planners();
     if (demo_generate->parsed()) return cmd_demo_generate(demo_options, scenes_dir);
     if (perceive->parsed()) return run_perceive(perceive_options, std::cout);
+    if (export_cmd->parsed()) return run_export(export_options, std::cout);
     if (run->parsed()) {
       for (const std::string& p : params) {
         const auto eq = p.find('=');

@@ -1,0 +1,29 @@
+# Failure export: scene, perceived map, robot, paths, particles and contacts as coloured meshes
+# (glTF binary through assimp's exporter, PLY), a manifest, and the offline three.js viewer page.
+find_package(assimp REQUIRED)
+
+backhoe_add_library(export
+  SOURCES colored_mesh.cpp mesh_io.cpp viewer_page.cpp failure_export.cpp
+  DEPS backhoe::perception backhoe::constraints backhoe::collision backhoe::control
+       backhoe::scene backhoe::robot)
+target_link_libraries(backhoe_export PRIVATE assimp::assimp nlohmann_json::nlohmann_json
+                      spdlog::spdlog)
+set(BACKHOE_VIEWER_DIR ${PROJECT_SOURCE_DIR}/bench/viewer)
+target_compile_definitions(backhoe_export PRIVATE BACKHOE_VIEWER_DIR="${BACKHOE_VIEWER_DIR}")
+
+# The viewer bundle (three.js + GLTFLoader + OrbitControls + bench/viewer/src/viewer.js as one
+# classic script) is built from the pinned npm packages; node_modules and dist/ are git-ignored.
+find_program(BACKHOE_NPM npm)
+if(BACKHOE_NPM)
+  add_custom_command(
+    OUTPUT ${BACKHOE_VIEWER_DIR}/dist/viewer.js
+    COMMAND sh ${BACKHOE_VIEWER_DIR}/build.sh
+    DEPENDS ${BACKHOE_VIEWER_DIR}/package.json ${BACKHOE_VIEWER_DIR}/package-lock.json
+            ${BACKHOE_VIEWER_DIR}/src/viewer.js ${BACKHOE_VIEWER_DIR}/build.sh
+    COMMENT "Bundling the failure viewer (npm ci, esbuild)"
+    VERBATIM)
+  add_custom_target(backhoe_viewer_bundle ALL DEPENDS ${BACKHOE_VIEWER_DIR}/dist/viewer.js)
+  add_dependencies(backhoe_export backhoe_viewer_bundle)
+else()
+  message(WARNING "npm not found: the failure viewer bundle (bench/viewer) is built on first export")
+endif()

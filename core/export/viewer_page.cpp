@@ -1,0 +1,147 @@
+#include "core/export/viewer_page.h"
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/export/mesh_io.h"
+
+namespace backhoe {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path.string());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void replace_all(std::string* text, const std::string& token, const std::string& value) {
+  if (text->find(token) == std::string::npos) {
+    throw std::runtime_error("viewer template: no " + token + " field");
+  }
+  for (size_t at = text->find(token); at != std::string::npos;
+       at = text->find(token, at + value.size())) {
+    text->replace(at, token.size(), value);
+  }
+}
+
+std::string css_colour(const Rgba& c) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "#%02x%02x%02x",
+                static_cast<int>(std::lround(std::clamp(c[0], 0.0f, 1.0f) * 255)),
+                static_cast<int>(std::lround(std::clamp(c[1], 0.0f, 1.0f) * 255)),
+                static_cast<int>(std::lround(std::clamp(c[2], 0.0f, 1.0f) * 255)));
+  return buf;
+}
+
+}  // namespace
+
+std::string viewer_package_dir(const std::string& override_dir) {
+  if (!override_dir.empty()) return override_dir;
+  if (const char* env = std::getenv("BACKHOE_VIEWER_DIR")) return env;
+  return BACKHOE_VIEWER_DIR;
+}
+
+std::string ensure_viewer_bundle(const std::string& package_dir) {
+  const fs::path bundle = fs::path(package_dir) / "dist" / "viewer.js";
+  if (fs::exists(bundle)) return bundle.string();
+  const fs::path script = fs::path(package_dir) / "build.sh";
+  if (!fs::exists(script)) {
+    throw std::runtime_error("viewer package " + package_dir +
+                             ": no dist/viewer.js and no build.sh to build it");
+  }
+  const std::string command = "sh '" + script.string() + "' 2>&1";
+  std::string output;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) throw std::runtime_error("cannot run " + script.string());
+  std::array<char, 4096> buffer{};
+  size_t n = 0;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  if (status != 0 || !fs::exists(bundle)) {
+    throw std::runtime_error("viewer bundle " + bundle.string() + " could not be built by " +
+                             script.string() + ": " + output);
+  }
+  return bundle.string();
+}
+
+std::string base64_encode(const std::string& bytes) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 2 < bytes.size(); i += 3) {
+    const uint32_t v = (static_cast<uint8_t>(bytes[i]) << 16) |
+                       (static_cast<uint8_t>(bytes[i + 1]) << 8) |
+                       static_cast<uint8_t>(bytes[i + 2]);
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += kAlphabet[(v >> 6) & 63];
+    out += kAlphabet[v & 63];
+  }
+  if (i < bytes.size()) {
+    uint32_t v = static_cast<uint8_t>(bytes[i]) << 16;
+    if (i + 1 < bytes.size()) v |= static_cast<uint8_t>(bytes[i + 1]) << 8;
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += i + 1 < bytes.size() ? kAlphabet[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+std::string html_escape(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+void write_viewer_page(const std::string& out_dir, const std::string& package_dir,
+                       const std::string& title, const std::string& caption_html,
+                       const std::vector<ViewerLayer>& layers, const std::string& glb_bytes) {
+  const std::string bundle = ensure_viewer_bundle(package_dir);
+  std::string page = read_text(fs::path(package_dir) / "template.html");
+  std::ostringstream toggles;
+  for (const ViewerLayer& layer : layers) {
+    toggles << "    <label><input type=\"checkbox\" data-layer=\"" << html_escape(layer.name)
+            << "\"" << (layer.visible ? " checked" : "") << "><span class=\"swatch\" style=\""
+            << "background:" << css_colour(layer.swatch) << "\"></span>" << html_escape(layer.label)
+            << "<span class=\"what\">" << html_escape(layer.shows) << "</span></label>\n";
+  }
+  // The glb goes last: the other fields cannot then be found inside its base64 text.
+  replace_all(&page, "@TITLE@", html_escape(title));
+  replace_all(&page, "@CAPTION@", caption_html);
+  replace_all(&page, "@LAYERS@", toggles.str());
+  replace_all(&page, "@GLB_BASE64@", base64_encode(glb_bytes));
+  write_file_atomically((fs::path(out_dir) / "viewer.js").string(), read_text(bundle));
+  write_file_atomically((fs::path(out_dir) / "viewer.html").string(), page);
+}
+
+}  // namespace backhoe

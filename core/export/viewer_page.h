@@ -1,0 +1,44 @@
+#pragma once
+/// @file
+/// The offline 3D viewer page of a failure: viewer.html with the glTF binary embedded as base64
+/// (Chromium refuses fetch() and ES module imports over file://) and viewer.js next to it
+/// (three.js, its GLTFLoader and OrbitControls and the page logic, bundled into one classic script
+/// by esbuild from bench/viewer; see bench/viewer/src/viewer.js for the page contract).
+#include <string>
+#include <vector>
+
+#include "core/export/colored_mesh.h"
+
+namespace backhoe {
+
+/// One layer toggle of the page: the glTF node it shows or hides.
+struct ViewerLayer {
+  std::string name;   ///< glTF node name (ColoredMesh::name)
+  std::string label;  ///< short label
+  std::string shows;  ///< one line under the label
+  Rgba swatch = Rgba(0.5f, 0.5f, 0.5f, 1.0f);
+  bool visible = true;  ///< initial state of the toggle
+};
+
+/// The viewer package folder: `override_dir` if not empty, else $BACKHOE_VIEWER_DIR, else the
+/// source tree's bench/viewer (fixed at build time).
+std::string viewer_package_dir(const std::string& override_dir = "");
+
+/// Path of the bundled viewer script, building it first when missing (`bench/viewer/build.sh`:
+/// npm ci when node_modules is absent, then npm run build). Throws std::runtime_error naming the
+/// folder and the command output when the bundle cannot be built.
+std::string ensure_viewer_bundle(const std::string& package_dir);
+
+/// Base64 (RFC 4648, with padding).
+std::string base64_encode(const std::string& bytes);
+/// Escapes &, <, >, " for HTML text and attributes.
+std::string html_escape(const std::string& text);
+
+/// Writes `out_dir`/viewer.html from the package's template.html (title, caption, layer toggles,
+/// embedded glb) and copies the bundle to `out_dir`/viewer.js. Throws std::runtime_error naming
+/// the file when the template or the bundle cannot be read or the page written.
+void write_viewer_page(const std::string& out_dir, const std::string& package_dir,
+                       const std::string& title, const std::string& caption_html,
+                       const std::vector<ViewerLayer>& layers, const std::string& glb_bytes);
+
+}  // namespace backhoe
