@@ -22,11 +22,13 @@ struct Setup {
   SensorSimulator sim{scene, robot};
   Eigen::Vector4d q = scene.robot.initial_q;
   SensorFrame frame;
+  SensorFrame previous;  ///< the same pose, other noise: what the map holds in the steady state
   std::vector<VoxelKey> truth;
   Eigen::Vector3d camera_W;
   Setup() {
     set_stereo_threads(1);
     frame = sim.simulate(q, 1);
+    previous = sim.simulate(q, 2);
     truth = ground_truth_voxels(scene, PerceptionSettings{}.map.resolution_m);
     camera_W = sensor_pose(robot, scene.robot.X_WB, q, scene.sensors.stereo->X_US).translation();
   }
@@ -144,7 +146,8 @@ FusedCloud filtered_raw(const Setup& s) {
     clouds.push_back(laser_to_cloud(copy));
   }
   clouds.push_back(disparity_to_cloud(match_stereo(*s.frame.stereo), s.frame.stereo->spec,
-                                      s.frame.stereo->X_WS));
+                                      s.frame.stereo->X_WS,
+                                      PerceptionSettings{}.stereo_pixel_step));
   return clouds;
 }
 
@@ -182,6 +185,7 @@ void BM_Stage_OctomapInsert(benchmark::State& state) {
   settings.free_space_range_m = static_cast<double>(state.range(0));
   settings.free_ray_leaf_m = 0.01 * static_cast<double>(state.range(2));
   settings.batch_update = state.range(3) != 0;
+  settings.coarse_free_beyond_m = static_cast<double>(state.range(4));
   const size_t sensor = static_cast<size_t>(state.range(1));
   FusedCloud input;
   for (size_t i = 0; i < reduced.size(); ++i) {
@@ -199,23 +203,31 @@ void BM_Stage_OctomapInsert(benchmark::State& state) {
   state.counters["free_rays"] = static_cast<double>(stats.free_rays);
   state.counters["free_voxels"] = static_cast<double>(stats.free_voxels);
   state.counters["occupied_voxels"] = static_cast<double>(stats.occupied_voxels);
+  state.counters["coarse_cells"] = static_cast<double>(stats.coarse_free_cells);
 }
 // Args: free-space range [m] (-1: every ray to its end), sensor index (9: all), free-ray leaf
-// [cm], batch update (1) or one OcTree::updateNode per voxel (0).
+// [cm], batch update (1) or one OcTree::updateNode per voxel (0), coarse free space beyond [m]
+// (-1: never).
 BENCHMARK(BM_Stage_OctomapInsert)
     ->Unit(benchmark::kMillisecond)
-    ->Args({-1, 9, 0, 1})
-    ->Args({-1, 9, 30, 1})
-    ->Args({12, 9, 20, 1})
-    ->Args({12, 9, 30, 0})
-    ->Args({12, 9, 30, 1})
-    ->Args({12, 0, 30, 1})
-    ->Args({12, 2, 30, 1})
-    ->Args({12, 9, 50, 1})
-    ->Args({8, 9, 30, 1});
+    ->Args({-1, 9, 0, 1, -1})
+    ->Args({-1, 9, 30, 1, -1})
+    ->Args({12, 9, 20, 1, -1})
+    ->Args({12, 9, 30, 0, -1})
+    ->Args({12, 9, 30, 1, -1})
+    ->Args({12, 9, 0, 1, 2})
+    ->Args({12, 9, 30, 1, 2})
+    ->Args({12, 9, 30, 1, 4})
+    ->Args({12, 9, 30, 1, 6})
+    ->Args({12, 0, 30, 1, -1})
+    ->Args({12, 2, 30, 1, -1})
+    ->Args({12, 9, 50, 1, -1})
+    ->Args({8, 9, 30, 1, -1});
 
 // --- whole frame and baseline ----------------------------------------------------------------
 
+// Arg 0: the frame goes into an empty map (the first frame); 1: into the map of the previous
+// frame at the same pose (the steady state of a running machine: most nodes exist already).
 void BM_WholeFrame(benchmark::State& state) {
   const Setup& s = setup();
   std::unique_ptr<PerceptionPipeline> pipeline;
@@ -223,26 +235,37 @@ void BM_WholeFrame(benchmark::State& state) {
   for (auto _ : state) {
     state.PauseTiming();
     pipeline = std::make_unique<PerceptionPipeline>(s.robot, s.scene.robot.X_WB);
+    if (state.range(0)) pipeline->process(s.previous);
     state.ResumeTiming();
     points = total_points(pipeline->process(s.frame).filtered);
   }
   add_accuracy(state, s.accuracy(pipeline->map()), points);
 }
-BENCHMARK(BM_WholeFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WholeFrame)->Unit(benchmark::kMillisecond)->Arg(0)->Arg(1);
 
+// The baseline in the same two states: stock OcTree::insertPointCloud of the raw, unfiltered
+// fused cloud (no shadow filter, voxel grid or self filter), every point its own ray.
 void BM_Baseline_StockInsertPointCloudRaw(benchmark::State& state) {
   const Setup& s = setup();
   const FusedCloud raw = raw_fused_cloud(s.frame);
+  const FusedCloud raw_previous = raw_fused_cloud(s.previous);
   std::unique_ptr<PerceptionMap> map;
   for (auto _ : state) {
     state.PauseTiming();
     map = std::make_unique<PerceptionMap>();
+    if (state.range(0)) {
+      for (const SensorCloud& c : raw_previous) map->insert_stock(c);
+    }
     state.ResumeTiming();
     for (const SensorCloud& c : raw) map->insert_stock(c);
   }
   add_accuracy(state, s.accuracy(*map), total_points(raw));
 }
-BENCHMARK(BM_Baseline_StockInsertPointCloudRaw)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Baseline_StockInsertPointCloudRaw)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3)
+    ->Arg(0)
+    ->Arg(1);
 
 void BM_Semantics(benchmark::State& state) {
   const Setup& s = setup();

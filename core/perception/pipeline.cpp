@@ -65,7 +65,10 @@ class BatchOcTree : public octomap::OcTree {
   /// OctoMap's early abort when the leaf (or the pruned node holding it) is already clamped in
   /// the update's direction, expansion of pruned nodes, creation of missing nodes, then the
   /// clamped log-odds update of the leaf. Inner nodes are left for updateInnerOccupancy.
-  void update_leaves(const std::vector<octomap::OcTreeKey>& keys, float log_odds) {
+  /// With `target_depth` below tree_depth the keys address the nodes of that depth (the lower
+  /// key bits are ignored), each updated as a childless node, as a pruned node would be.
+  void update_leaves(const std::vector<octomap::OcTreeKey>& keys, float log_odds,
+                     unsigned target_depth) {
     if (keys.empty()) return;
     const unsigned depth = tree_depth;
     bool root_created = false;
@@ -91,12 +94,12 @@ class BatchOcTree : public octomap::OcTree {
         // down to the depth above the highest differing bit.
         const unsigned shared =
             diff == 0 ? depth : depth - 1 - static_cast<unsigned>(31 - __builtin_clz(diff));
-        d = std::min(shared, valid);
+        d = std::min({shared, valid, target_depth});
       }
       octomap::OcTreeNode* node = path[d];
       bool just_created = i == 0 && root_created;
       bool aborted = false;
-      for (; d < depth; ++d) {
+      for (; d < target_depth; ++d) {
         const unsigned pos = octomap::computeChildIdx(k, static_cast<int>(depth - 1 - d));
         if (!nodeChildExists(node, pos)) {
           if (!nodeHasChildren(node) && !just_created) {
@@ -118,7 +121,12 @@ class BatchOcTree : public octomap::OcTree {
         path[d + 1] = node;
       }
       valid = d;
-      if (!aborted && !no_change(node)) updateNodeLogOdds(node, log_odds);
+      if (aborted || no_change(node)) continue;
+      if (d < depth && nodeHasChildren(node)) {
+        // Finer detail below a coarse target: never overwritten (insert_leaves checks first).
+        continue;
+      }
+      updateNodeLogOdds(node, log_odds);
     }
   }
 };
@@ -161,6 +169,14 @@ PerceptionMap::PerceptionMap(const MapSettings& s) {
                                 ", expected a finite size >= 0 [m]");
   }
   free_ray_leaf_m_ = s.free_ray_leaf_m;
+  if (!std::isfinite(s.coarse_free_beyond_m)) {
+    throw std::invalid_argument("coarse free space range " + fmt(s.coarse_free_beyond_m) +
+                                ", expected a finite range or -1");
+  }
+  if (s.coarse_free_beyond_m >= 0.0 && !s.batch_update) {
+    throw std::invalid_argument("coarse free space carving needs batch_update");
+  }
+  coarse_free_beyond_m_ = s.coarse_free_beyond_m;
 }
 
 PerceptionMap::~PerceptionMap() = default;
@@ -270,12 +286,63 @@ InsertStats PerceptionMap::insert_leaves(const SensorCloud& cloud) {
   for (const octomap::OcTreeKey& k : occupied_cells) {
     if (cell_index(k, index)) seen[index] = true;
   }
+  // Coarse cells (2 x 2 x 2 voxels, octree depth 15) for free space beyond
+  // coarse_free_beyond_m: 0 not classified yet, 1 carved coarse, 2 carved voxel by voxel because
+  // the cell holds an end point of this scan or finer detail in the map.
+  const bool coarse = coarse_free_beyond_m_ >= 0.0;
+  const double coarse_from_voxels = coarse_free_beyond_m_ / tree_->getResolution();
+  const double coarse_from_sq = coarse_from_voxels * coarse_from_voxels;
+  int cbox_lo[3], cbox_n[3];
+  for (int i = 0; i < 3; ++i) {
+    cbox_lo[i] = box_lo[i] >> 1;
+    cbox_n[i] = ((box_lo[i] + box_n[i] - 1) >> 1) - cbox_lo[i] + 1;
+  }
+  std::vector<uint8_t> coarse_state;
+  if (coarse) {
+    coarse_state.assign(static_cast<size_t>(cbox_n[0]) * cbox_n[1] * cbox_n[2], 0);
+  }
+  auto coarse_index = [&](const octomap::OcTreeKey& k, size_t& ci) {
+    const int x = (k[0] >> 1) - cbox_lo[0], y = (k[1] >> 1) - cbox_lo[1],
+              z = (k[2] >> 1) - cbox_lo[2];
+    if (x < 0 || y < 0 || z < 0 || x >= cbox_n[0] || y >= cbox_n[1] || z >= cbox_n[2]) {
+      return false;
+    }
+    ci = (static_cast<size_t>(z) * static_cast<size_t>(cbox_n[1]) + static_cast<size_t>(y)) *
+             static_cast<size_t>(cbox_n[0]) +
+         static_cast<size_t>(x);
+    return true;
+  };
+  if (coarse) {
+    for (const octomap::OcTreeKey& k : occupied_cells) {
+      if (coarse_index(k, index)) coarse_state[index] = 2;
+    }
+  }
+  const unsigned coarse_depth = tree_->getTreeDepth() - 1;
   octomap::KeySet outside;  // never used in practice; keeps the de-duplication exact if it is
-  std::vector<octomap::OcTreeKey> free_cells;
+  std::vector<octomap::OcTreeKey> free_cells, coarse_cells;
   octomap::KeyRay ray;
   for (const octomap::point3d& end : ray_ends) {
     if (!tree_->computeRayKeys(origin, end, ray)) continue;
     for (const octomap::OcTreeKey& k : ray) {
+      size_t ci = 0;
+      if (coarse && coarse_index(k, ci) && coarse_state[ci] != 2) {
+        if (coarse_state[ci] == 1) continue;  // carved as a whole already
+        const double dx = static_cast<double>(k[0]) - origin_key[0],
+                     dy = static_cast<double>(k[1]) - origin_key[1],
+                     dz = static_cast<double>(k[2]) - origin_key[2];
+        coarse_state[ci] = 2;  // voxel by voxel, unless the cell qualifies:
+        if (dx * dx + dy * dy + dz * dz > coarse_from_sq) {
+          // Beyond the range, and no finer detail in the map (the end points of this scan were
+          // marked above).
+          const octomap::OcTreeKey ck(k[0] & 0xFFFEu, k[1] & 0xFFFEu, k[2] & 0xFFFEu);
+          const octomap::OcTreeNode* node = tree_->search(ck, coarse_depth);
+          if (!node || !tree_->nodeHasChildren(node)) {
+            coarse_state[ci] = 1;
+            coarse_cells.push_back(ck);
+            continue;
+          }
+        }
+      }
       if (cell_index(k, index)) {
         if (seen[index]) continue;
         seen[index] = true;
@@ -287,14 +354,19 @@ InsertStats PerceptionMap::insert_leaves(const SensorCloud& cloud) {
   }
   if (batch_update_) {
     auto* tree = static_cast<BatchOcTree*>(tree_.get());
-    tree->update_leaves(free_cells, tree->getProbMissLog());
-    tree->update_leaves(occupied_cells, tree->getProbHitLog());
+    tree->update_leaves(coarse_cells, tree->getProbMissLog(), coarse_depth);
+    tree->update_leaves(free_cells, tree->getProbMissLog(), tree->getTreeDepth());
+    tree->update_leaves(occupied_cells, tree->getProbHitLog(), tree->getTreeDepth());
   } else {
+    if (!coarse_cells.empty()) {
+      throw std::logic_error("coarse free-space carving needs the batch update");
+    }
     for (const octomap::OcTreeKey& k : free_cells) tree_->updateNode(k, false, /*lazy_eval=*/true);
     for (const octomap::OcTreeKey& k : occupied_cells) tree_->updateNode(k, true, true);
   }
   stats.free_rays = ray_ends.size();
   stats.free_voxels = free_cells.size();
+  stats.coarse_free_cells = coarse_cells.size();
   stats.occupied_voxels = occupied_cells.size();
   return stats;
 }
@@ -362,11 +434,91 @@ std::string PerceptionMap::to_ot() const {
   return os.str();
 }
 
+namespace {
+
+// OctoMap's header reader and magic line are protected members; the format is OctoMap's, so use
+// its own.
+struct BtFormat : octomap::OcTree {
+  using octomap::AbstractOccupancyOcTree::binaryFileHeader;
+  using octomap::AbstractOcTree::readHeader;
+};
+
+// OctoMap's readBinaryData recurses over the node bits without checking for the end of the
+// stream or the depth of the tree, so a truncated or corrupt .bt makes it read indeterminate
+// bytes and recurse without bound (found by tests/fuzz, target octomap_bt). Walk the node bits
+// first, as it will, and reject a stream that ends early, nests deeper than the tree or does not
+// hold the node count of its header. Also rejects resolutions no map of ours has.
+void check_bt_bytes(const std::string& bytes, const std::string& path) {
+  const std::string what = "'" + path + "' is not a binary OctoMap (.bt) file: ";
+  std::istringstream s(bytes);
+  std::string line;
+  std::getline(s, line);
+  if (line.compare(0, BtFormat::binaryFileHeader.size(), BtFormat::binaryFileHeader) != 0) {
+    throw std::runtime_error(what + "the first line is not '" + BtFormat::binaryFileHeader + "'");
+  }
+  std::string id;
+  unsigned size = 0;
+  double res = 0.0;
+  if (!BtFormat::readHeader(s, id, size, res)) {
+    throw std::runtime_error(what + "no valid header (id, size, res > 0, data)");
+  }
+  if (!(res >= 1e-4 && res <= 100.0)) {
+    std::ostringstream os;
+    os << what << "resolution " << res << " m, expected 1e-4 to 100 m";
+    throw std::runtime_error(os.str());
+  }
+  if (size == 0) return;
+  const std::streamoff start = s.tellg();
+  size_t pos = start < 0 ? bytes.size() : static_cast<size_t>(start);
+  constexpr int kTreeDepth = 16;  // octomap::OcTree's
+  std::vector<int> open = {0};    // depths of the inner nodes whose bits are still to read
+  size_t nodes = 1;
+  while (!open.empty()) {
+    const int depth = open.back();
+    open.pop_back();
+    if (pos + 2 > bytes.size()) {
+      throw std::runtime_error(what + "the node data ends after " + std::to_string(nodes) +
+                               " of the " + std::to_string(size) + " nodes of its header");
+    }
+    for (int b = 0; b < 2; ++b) {
+      const auto bits = static_cast<unsigned char>(bytes[pos + static_cast<size_t>(b)]);
+      for (int child = 0; child < 4; ++child) {
+        const unsigned code = (bits >> (2 * child)) & 3u;  // 00 unknown, 01 / 10 leaf, 11 inner
+        if (code == 0) continue;
+        ++nodes;
+        if (code == 3) {
+          if (depth + 1 >= kTreeDepth) {
+            throw std::runtime_error(what + "inner nodes deeper than the tree depth " +
+                                     std::to_string(kTreeDepth));
+          }
+          open.push_back(depth + 1);
+        }
+      }
+    }
+    pos += 2;
+    if (nodes > size) {
+      throw std::runtime_error(what + "more nodes than the " + std::to_string(size) +
+                               " of its header");
+    }
+  }
+  if (nodes != size) {
+    throw std::runtime_error(what + std::to_string(nodes) + " nodes, its header says " +
+                             std::to_string(size));
+  }
+}
+
+}  // namespace
+
 PerceptionMap PerceptionMap::read_bt(const std::string& path, const MapSettings& settings) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("cannot open the map file '" + path + "'");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (in.bad()) throw std::runtime_error("cannot read the map file '" + path + "'");
+  check_bt_bytes(bytes.str(), path);
+  std::istringstream checked(bytes.str(), std::ios::binary);
   PerceptionMap map(settings);
-  if (!map.tree_->readBinary(in) || map.tree_->getResolution() <= 0.0) {
+  if (!map.tree_->readBinary(checked) || map.tree_->getResolution() <= 0.0) {
     throw std::runtime_error("'" + path + "' is not a binary OctoMap (.bt) file");
   }
   return map;
@@ -486,6 +638,11 @@ PerceptionPipeline::PerceptionPipeline(const Backhoe& robot, const Eigen::Isomet
                                        const PerceptionSettings& settings)
     : settings_(settings), self_filter_(robot, X_WB, settings.self_padding_m), map_(settings.map) {
   check_resolution(settings.voxel_leaf_m, "voxel grid leaf");
+  if (settings.stereo_pixel_step < 1) {
+    throw std::invalid_argument(
+        "stereo pixel step = " + std::to_string(settings.stereo_pixel_step) +
+        ", expected a step >= 1");
+  }
   // Validates the shadow filter's settings before the first frame.
   LaserScan empty;
   shadow_filter(empty, settings.shadow);
@@ -600,7 +757,8 @@ FrameResult PerceptionPipeline::process(const SensorFrame& frame) {
                                   percent(report.returns, report.cells) + ")" + why);
       }
       t = Clock::now();
-      clouds.push_back(disparity_to_cloud(*disparity, pair.spec, pair.X_WS));
+      clouds.push_back(
+          disparity_to_cloud(*disparity, pair.spec, pair.X_WS, settings_.stereo_pixel_step));
       report.points = clouds.back().points_W.size();
       result.times.reproject_s = seconds_since(t);
     }

@@ -39,21 +39,29 @@ struct MapSettings {
   /// Apply a frame's voxel updates in one walk of the tree (true) or with one
   /// OcTree::updateNode per voxel (false, OctoMap's own path); the two give identical trees.
   bool batch_update = true;
+  /// Free space farther than this from the sensor [m] is carved in cells of 2 x 2 x 2 voxels
+  /// (the octree's depth 15: 0.2 m at 0.1 m resolution), as a pruned node, wherever the cell
+  /// holds no end point of the scan and the map has no finer detail there (those cells are
+  /// carved voxel by voxel as before). Occupied space keeps full resolution. -1: never. Needs
+  /// batch_update.
+  double coarse_free_beyond_m = -1.0;
 };
 
 enum class Occupancy { kUnknown, kFree, kOccupied };
 
 /// What one insertion did.
 struct InsertStats {
-  size_t points = 0;           ///< finite points given
-  size_t free_rays = 0;        ///< rays cast for free space (after the free-ray leaf cut)
-  size_t free_voxels = 0;      ///< distinct voxels updated as free
-  size_t occupied_voxels = 0;  ///< distinct voxels updated as occupied
+  size_t points = 0;             ///< finite points given
+  size_t free_rays = 0;          ///< rays cast for free space (after the free-ray leaf cut)
+  size_t free_voxels = 0;        ///< distinct voxels updated as free
+  size_t occupied_voxels = 0;    ///< distinct voxels updated as occupied
+  size_t coarse_free_cells = 0;  ///< distinct 2 x 2 x 2 cells updated as free
   InsertStats& operator+=(const InsertStats& o) {
     points += o.points;
     free_rays += o.free_rays;
     free_voxels += o.free_voxels;
     occupied_voxels += o.occupied_voxels;
+    coarse_free_cells += o.coarse_free_cells;
     return *this;
   }
 };
@@ -105,6 +113,7 @@ class PerceptionMap {
   double free_space_range_m_ = -1.0;
   double free_ray_leaf_m_ = 0.0;
   bool batch_update_ = true;
+  double coarse_free_beyond_m_ = -1.0;
 };
 
 /// PCL VoxelGrid on each sensor's cloud (one centroid per occupied leaf of `leaf_m`); origins kept.
@@ -139,11 +148,16 @@ class SelfFilter {
 
 struct PerceptionSettings {
   ShadowFilterSettings shadow;
-  double voxel_leaf_m = 0.1;    ///< VoxelGrid leaf, usually the map resolution
+  double voxel_leaf_m = 0.1;  ///< VoxelGrid leaf, usually the map resolution
+  /// Reproject every n-th disparity pixel of every n-th row. A step of 2 saves ~4 ms of voxel
+  /// grid but lost 0.008 of IoU on truck_loading (block matching leaves holes, and the denser
+  /// cloud fills them): off by default.
+  int stereo_pixel_step = 1;
   double self_padding_m = 0.2;  ///< grows the link shapes for the self filter
   /// The map: OctoMap's sensor model; free space cleared within 12 m of each sensor (the shipped
   /// arm reaches about 9 m from the swing axis) by one ray per 0.3 m cube of ray ends.
-  MapSettings map{0.1, 0.7, 0.4, 0.1192, 0.971, 12.0, 0.3, true};
+  /// Free space beyond 2 m of the sensor in 0.2 m cells (see MapSettings).
+  MapSettings map{0.1, 0.7, 0.4, 0.1192, 0.971, 12.0, 0.3, true, 2.0};
   /// Sensor health: a frame is processed whatever it holds, but these raise a warning in the
   /// result. A laser returning fewer than this fraction of its beams (truck_loading: ~0.75 for a
   /// healthy laser, the rest is sky)...

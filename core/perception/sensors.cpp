@@ -359,8 +359,9 @@ DisparityImage match_stereo(const StereoPair& pair) {
 void set_stereo_threads(int threads) { cv::setNumThreads(threads); }
 
 SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec& spec,
-                               const Eigen::Isometry3d& X_WS) {
+                               const Eigen::Isometry3d& X_WS, int pixel_step) {
   validate_stereo_spec(spec);
+  if (pixel_step < 1) bad_spec(spec.name, "pixel step", pixel_step, "a step >= 1");
   SensorCloud cloud;
   cloud.sensor = spec.name;
   cloud.origin_W = X_WS.translation();
@@ -369,8 +370,8 @@ SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec
   const double fb = spec.focal_px * spec.baseline_m;
   const Eigen::Matrix3f R = X_WS.linear().cast<float>();
   const Eigen::Vector3f t = X_WS.translation().cast<float>();
-  for (int v = 0; v < disparity.height; ++v) {
-    for (int u = 0; u < disparity.width; ++u) {
+  for (int v = 0; v < disparity.height; v += pixel_step) {
+    for (int u = 0; u < disparity.width; u += pixel_step) {
       const float d = disparity.disparity_px[static_cast<size_t>(v) * disparity.width + u];
       if (!(d > 0.0f)) continue;
       const double z = fb / d;

@@ -135,9 +135,11 @@ struct DisparityImage {
 DisparityImage match_stereo(const StereoPair& pair);
 /// Threads of OpenCV's pool for block matching (cv::setNumThreads); 1 for one-core timing.
 void set_stereo_threads(int threads);
-/// Reprojects valid disparities to W (z = f * baseline / d), keeping depths up to max_range.
+/// Reprojects valid disparities to W (z = f * baseline / d), keeping depths up to max_range;
+/// every `pixel_step`-th pixel of every `pixel_step`-th row (>= 1). Throws std::invalid_argument
+/// for a step below 1.
 SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec& spec,
-                               const Eigen::Isometry3d& X_WS);
+                               const Eigen::Isometry3d& X_WS, int pixel_step = 1);
 
 // ---------------------------------------------------------------------------------------------
 // The whole rig

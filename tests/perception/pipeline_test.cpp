@@ -136,6 +136,37 @@ TEST(PerceptionMap, BatchUpdateBuildsTheTreeOfOneUpdateNodePerVoxel) {
   }
 }
 
+// Coarse free space: beyond its range free space is carved in 0.2 m cells, but every end point
+// stays a 0.1 m occupied voxel and voxels the map already holds are updated one by one, so the
+// occupied voxels are those of the voxel-by-voxel map, free space is free, with fewer nodes.
+TEST(PerceptionMap, CoarseFreeSpaceKeepsEveryEndPointAndTheMapsDetail) {
+  MapSettings fine;
+  fine.free_space_range_m = 12.0;
+  MapSettings coarse = fine;
+  coarse.coarse_free_beyond_m = 1.0;
+  PerceptionMap a(coarse), b(fine);
+  const std::vector<SensorCloud> frames{
+      wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0),
+      wall_cloud(6.0, Eigen::Vector3d::Zero(), 20.0),  // seen through where the first wall was
+      wall_cloud(3.0, Eigen::Vector3d(0.0, 0.5, 0.0), 20.0),
+      wall_cloud(-4.0, Eigen::Vector3d(0.3, 0.0, 0.0), 20.0)};
+  for (const SensorCloud& c : frames) {
+    const InsertStats sa = a.insert(c), sb = b.insert(c);
+    EXPECT_GT(sa.coarse_free_cells, 0u);
+    EXPECT_LT(sa.free_voxels, sb.free_voxels);
+    EXPECT_EQ(a.occupied_keys(), b.occupied_keys());
+  }
+  EXPECT_LT(a.num_leaf_nodes(), b.num_leaf_nodes() / 2);
+  for (double x = 0.5; x < 2.9; x += 0.13) {
+    EXPECT_EQ(a.state_at({x, 0.05, 0.05}), Occupancy::kFree) << x;
+    EXPECT_EQ(b.state_at({x, 0.05, 0.05}), Occupancy::kFree) << x;
+  }
+  MapSettings bad = coarse;
+  bad.batch_update = false;
+  EXPECT_THAT([&] { PerceptionMap m(bad); },
+              testing::ThrowsMessage<std::invalid_argument>(HasSubstr("needs batch_update")));
+}
+
 TEST(PerceptionMap, BtRoundTripPreservesTheMap) {
   PerceptionMap map;
   map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));
