@@ -12,6 +12,7 @@
 #include "core/perception/pipeline.h"
 #include "core/perception/semantics.h"
 #include "core/perception/sensors.h"
+#include "core/perception/trial_perception.h"
 #include "core/scene/voxelize.h"
 
 namespace backhoe {
@@ -149,6 +150,25 @@ TEST(SceneMap, TheSelfFilterKeepsTheMovingArmOutOfTheMap) {
       EXPECT_EQ(acc.robot_leak_voxels, 0u) << "after frame " << f << " at q " << past.transpose();
     }
   }
+}
+
+// The runner's entry point: accuracy and time are reported, and a faulty rig degrades the map
+// with a warning (determinism of the frames and maps: PerceptionIsDeterministicForAFixedSeed).
+TEST(SceneMap, TrialPerceptionBuildsTheTrialsMapFromASeed) {
+  const TrialPerception perception(fx().scene, fx().robot);
+  const Eigen::Vector4d q = fx().scene.robot.initial_q;
+  const PerceivedMap a = perception.perceive(q, 4);
+  EXPECT_GE(a.iou(), 0.085);
+  EXPECT_EQ(a.accuracy.robot_leak_voxels, 0u);
+  EXPECT_GT(a.perception_s, 0.0);
+  EXPECT_GT(a.simulation_s, 0.0);
+  EXPECT_TRUE(a.warnings.empty());
+  EXPECT_GT(a.map.num_leaf_nodes(), 1000u);
+  SensorFaults dead;
+  dead.dead_lasers = {"laser_left", "laser_right"};
+  const PerceivedMap c = perception.perceive(q, 4, dead);
+  EXPECT_THAT(c.warnings, testing::Contains(testing::HasSubstr("'laser_left' returned no points")));
+  EXPECT_LT(c.map.occupied_keys().size(), a.map.occupied_keys().size());
 }
 
 Scene small_rig_scene() {
