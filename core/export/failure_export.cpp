@@ -1,9 +1,12 @@
 #include "core/export/failure_export.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -26,6 +29,7 @@
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
 #include "core/scene/scene_mesh.h"
+#include "core/scene/seed.h"
 
 namespace backhoe {
 
@@ -179,13 +183,14 @@ std::set<std::string> shapes_of_link(const Backhoe& robot, LinkId link) {
   return out;
 }
 
-// Shapes whose name or link name occurs in `text` (contact body names from the harness).
-std::set<std::string> shapes_named_in(const Backhoe& robot, const std::string& text) {
+// Shapes named by a contact's robot body: a collision shape name ("bucket_floor") or a URDF link
+// name ("bucket", every shape on it).
+std::set<std::string> shapes_named(const Backhoe& robot, const std::vector<std::string>& bodies) {
   std::set<std::string> out;
   for (const LinkShape& s : robot.collision_shapes()) {
     const std::string& link = robot.link_names()[static_cast<int>(s.link)];
-    if (text.find(s.name) != std::string::npos || (!link.empty() && text == link)) {
-      out.insert(s.name);
+    for (const std::string& b : bodies) {
+      if (b == s.name || (!link.empty() && b == link)) out.insert(s.name);
     }
   }
   return out;
@@ -302,20 +307,40 @@ std::optional<Eigen::Vector3d> json_point(const json& j) {
   return p;
 }
 
-std::string bodies_text(const json& contact) {
-  for (const char* key : {"bodies", "body", "robot_part"}) {
+// The bodies of a harness contact: "robot_link" and "other" (core/sim), or a "bodies" list.
+std::vector<std::string> contact_bodies(const json& contact) {
+  std::vector<std::string> out;
+  for (const char* key : {"robot_link", "robot_part", "bodies", "body", "other"}) {
     const auto it = contact.find(key);
     if (it == contact.end()) continue;
-    if (it->is_string()) return it->get<std::string>();
+    if (it->is_string()) out.push_back(it->get<std::string>());
     if (it->is_array()) {
-      std::string text;
       for (const json& b : *it) {
-        if (b.is_string()) text += (text.empty() ? "" : " / ") + b.get<std::string>();
+        if (b.is_string()) out.push_back(b.get<std::string>());
       }
-      return text;
     }
   }
-  return "";
+  return out;
+}
+
+std::string bodies_text(const json& contact) {
+  std::string text;
+  for (const std::string& b : contact_bodies(contact)) text += (text.empty() ? "" : " / ") + b;
+  return text;
+}
+
+// The joints of a rejected candidate path's first collision, as planners report it in their
+// message ("path collides near t=1.17 s, q=[-0.42 0.49 1.23 0.51] rad: ...").
+std::optional<Eigen::Vector4d> message_joints(const std::string& message) {
+  const size_t at = message.find("q=[");
+  if (at == std::string::npos) return std::nullopt;
+  std::istringstream in(message.substr(at + 3));
+  Eigen::Vector4d q;
+  for (int i = 0; i < 4; ++i) {
+    if (!(in >> q[i])) return std::nullopt;
+  }
+  if (!q.allFinite()) return std::nullopt;
+  return q;
 }
 
 double contact_time(const json& contact) {
@@ -441,8 +466,30 @@ TrialVerdict classify_trial(const std::string& trial_dir, double spill_threshold
   return v;
 }
 
+bool acquire_export_slot(const std::string& slots_dir, int max_exports) {
+  std::error_code ec;
+  fs::create_directories(slots_dir, ec);
+  if (ec) throw std::runtime_error("cannot create export slots folder " + slots_dir);
+  for (int i = 0; i < max_exports; ++i) {
+    // O_EXCL creation is atomic across processes: exactly one trial gets each slot.
+    const std::string slot = (fs::path(slots_dir) / ("slot_" + std::to_string(i))).string();
+    const int fd = ::open(slot.c_str(), O_CREAT | O_EXCL | O_WRONLY, 0644);
+    if (fd >= 0) {
+      ::close(fd);
+      return true;
+    }
+    if (errno != EEXIST) throw std::runtime_error("cannot create " + slot);
+  }
+  return false;
+}
+
 FailureExportResult export_failure(const std::string& trial_dir,
                                    const FailureExportOptions& options) {
+  return export_failure(trial_dir, options, nullptr);
+}
+
+FailureExportResult export_failure(const std::string& trial_dir,
+                                   const FailureExportOptions& options, const Scene* trial_scene) {
   const fs::path trial(trial_dir);
   FailureExportResult out;
   out.verdict = classify_trial(trial_dir, options.spill_threshold);
@@ -456,11 +503,31 @@ FailureExportResult export_failure(const std::string& trial_dir,
 
   // Everything is read before anything is written.
   const json result = read_json(trial / "result.json");
-  const std::string scene_file = result.value("scene", json::object()).value("file", "");
-  if (scene_file.empty()) {
-    throw std::runtime_error((trial / "result.json").string() + ": no scene.file");
+  // The scene the trial ran on: given, or saved beside the trial (a perturbed scene), or the file.
+  Scene scene;
+  std::string scene_source;
+  if (trial_scene) {
+    scene = *trial_scene;
+    scene_source = "the trial's scene (as run, perturbation applied)";
+  } else if (fs::exists(trial / "scene.yaml") || fs::exists(trial / "failure" / "scene.yaml")) {
+    const fs::path file =
+        fs::exists(trial / "scene.yaml") ? trial / "scene.yaml" : trial / "failure" / "scene.yaml";
+    scene = load_scene(file.string());
+    scene_source = file.string();
+  } else {
+    const std::string scene_file = result.value("scene", json::object()).value("file", "");
+    if (scene_file.empty()) {
+      throw std::runtime_error((trial / "result.json").string() + ": no scene.file");
+    }
+    scene = load_scene(scene_file);
+    scene_source = scene_file;
+    const json perturbation = result.value("perturbation", json::object());
+    if (perturbation.is_object() && !perturbation.empty()) {
+      out.warnings.push_back("the trial's scene was perturbed (" + perturbation.dump() +
+                             ") and no scene.yaml was saved: the export shows " + scene_file +
+                             " unperturbed");
+    }
   }
-  const Scene scene = load_scene(scene_file);
   const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
   const uint64_t seed = result.value("seed", uint64_t{0});
   const std::vector<PhaseInfo> phases = read_phases(result);
@@ -488,16 +555,22 @@ FailureExportResult export_failure(const std::string& trial_dir,
     map = PerceptionMap::read_bt((trial / "map.bt").string());
     map_source = "the trial's map.bt";
   } else {
-    // The same frame `backhoe-bench perceive --scene <scene> --seed <seed> --frames 1` perceives.
+    // The frame `run --map-source perceived` plans on: the rig at the initial pose, noise from
+    // derive_seed(seed, "perception"), at the trial's map resolution when it had a map.
+    const double trial_res = number_or(result, "map_resolution_m", 0.0);
+    const double map_res = trial_res > 0.0 ? trial_res : options.map_resolution_m;
     PerceptionSettings settings;
-    settings.map.resolution_m = options.map_resolution_m;
-    settings.voxel_leaf_m = options.map_resolution_m;
+    settings.map.resolution_m = map_res;
+    settings.voxel_leaf_m = map_res;
     PerceptionPipeline pipeline(robot, scene.robot.X_WB, settings);
     const SensorSimulator sim(scene, robot);
-    pipeline.process(sim.simulate(scene.robot.initial_q, seed));
+    set_stereo_threads(1);
+    pipeline.process(sim.simulate(scene.robot.initial_q, derive_seed(seed, "perception")));
     map = std::move(pipeline.map());
-    map_source = "perceived at export time: one frame at the initial pose, seed " +
-                 std::to_string(seed) + " (as `backhoe-bench perceive --frames 1`)";
+    map_source =
+        "perceived at export time: one frame of the sensor rig at the initial pose, "
+        "noise seed derive_seed(" +
+        std::to_string(seed) + ", \"perception\"), as `run --map-source perceived`";
   }
   const double res = map->resolution_m();
   out.map_resolution_m = res;
@@ -638,7 +711,7 @@ FailureExportResult export_failure(const std::string& trial_dir,
   // Contacts the harness reported.
   std::vector<Eigen::Vector3d> executed_contacts;
   double first_contact_t = kNaN;
-  std::string first_contact_bodies;
+  std::vector<std::string> first_contact_bodies;
   const json contacts = execution.value("contacts", json::array());
   if (contacts.is_array()) {
     for (const json& c : contacts) {
@@ -651,7 +724,7 @@ FailureExportResult export_failure(const std::string& trial_dir,
       const double t = contact_time(c);
       if (std::isfinite(t) && !(t >= first_contact_t)) {
         first_contact_t = t;
-        first_contact_bodies = bodies_text(c);
+        first_contact_bodies = contact_bodies(c);
       }
     }
   }
@@ -772,10 +845,12 @@ FailureExportResult export_failure(const std::string& trial_dir,
       k.source = "executed";
       k.t_s = first_contact_t;
       k.q = joints_at(*executed, first_contact_t);
-      k.offending = shapes_named_in(robot, first_contact_bodies);
+      k.offending = shapes_named(robot, first_contact_bodies);
       const auto fcl = contact_shapes(k.q, k.t_s, nullptr);
       k.offending.insert(fcl.begin(), fcl.end());
-      k.why = "first executed contact (" + first_contact_bodies + ")";
+      std::string bodies;
+      for (const std::string& b : first_contact_bodies) bodies += (bodies.empty() ? "" : " / ") + b;
+      k.why = "first executed contact (" + bodies + ")";
       found = true;
     } else if (planned) {
       for (const PhaseInfo& p : phases) {
@@ -789,6 +864,22 @@ FailureExportResult export_failure(const std::string& trial_dir,
         found = true;
         break;
       }
+    }
+    // A phase without a plan whose planner rejected a colliding candidate names where it hit.
+    for (const PhaseInfo& p : phases) {
+      if (found) break;
+      const auto q = message_joints(string_or(p.record, "message"));
+      if (!q || string_or(p.record, "status") == "Exact solution") continue;
+      k.source = "rejected candidate path of phase " + p.name + " (planner message)";
+      k.t_s = p.start_s;
+      k.q = *q;
+      const CollisionResult r = world.check(*q, allowance(&p));
+      for (const Contact& c : r.contacts) {
+        k.offending.insert(c.robot_part);
+        if (c.self) k.offending.insert(c.other);
+      }
+      k.why = r.valid ? string_or(p.record, "message") : r.reason;
+      found = true;
     }
     if (found) {
       instants.push_back(k);
@@ -817,7 +908,7 @@ FailureExportResult export_failure(const std::string& trial_dir,
               "the arm's collision shapes at t = " + fixed(k.t_s, 2) + " s of the " + k.source +
                   " trajectory" + (parts.empty() ? "" : "; red: " + parts) +
                   (k.why.empty() ? "" : " (" + k.why + ")"),
-              k.color, k.name != "end" || instants.size() == 1);
+              k.color, k.name != "end" || instants.size() <= 2);
     instants_json.push_back({{"name", k.name},
                              {"layer", "robot_" + k.name},
                              {"t_s", k.t_s},
@@ -849,6 +940,11 @@ FailureExportResult export_failure(const std::string& trial_dir,
       out.files.front().vertices += layer.vertices.size();
       out.files.front().triangles += layer.triangles.size();
     }
+    write_file_atomically((tmp_dir / "scene.yaml").string(), scene_to_yaml(scene));
+    out.files.push_back({"scene.yaml", "",
+                         "the scene the trial ran on (" + scene_source +
+                             "): `backhoe-bench run --scene failure/scene.yaml` repeats it",
+                         0, 0});
     map->write_bt((tmp_dir / "map.bt").string());
     out.files.push_back({"map.bt", "", "the perceived OctoMap (" + map_source + ")", 0, 0});
     for (const char* name : {"trajectory.csv", "executed.csv", "particles.csv", "result.json"}) {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/export/colored_mesh.h"
+#include "core/scene/scene.h"
 #include "core/scene/voxelize.h"
 
 namespace backhoe {
@@ -99,6 +100,17 @@ struct FailureExportResult {
 /// trajectory, particles.csv, map.bt); nothing is left in the output folder in that case.
 FailureExportResult export_failure(const std::string& trial_dir,
                                    const FailureExportOptions& options = {});
+/// Same, with the scene the trial ran on (perturbation applied), as `run` has it in memory;
+/// nullptr: <trial>/scene.yaml, else <trial>/failure/scene.yaml, else result.json's scene file.
+/// The scene is saved as failure/scene.yaml either way, so the folder is a ready repro.
+FailureExportResult export_failure(const std::string& trial_dir,
+                                   const FailureExportOptions& options, const Scene* trial_scene);
+
+/// A bound on automatic exports shared by trials that run as separate processes: takes one of
+/// `max_exports` slot files in `slots_dir` (created if missing) with O_EXCL, so exactly
+/// `max_exports` callers get true. Throws std::runtime_error naming the folder if it cannot be
+/// created.
+bool acquire_export_slot(const std::string& slots_dir, int max_exports);
 
 /// A bound on automatic exports per experiment, shared by the trials of one experiment (safe to
 /// use from several threads): acquire() is true for the first `max_exports` calls.

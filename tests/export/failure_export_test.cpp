@@ -88,8 +88,11 @@ class FailureExport : public ::testing::Test {
         {"spill_fraction", 0.25},
         {"failure_mode", "spill"},
         {"contacts",
-         {{{"time", 2.0}, {"bodies", {"bucket_floor", "truck"}}, {"point", {4.0, 1.0, 1.2}}},
-          {{"time", 2.5}, {"bodies", {"stick", "terrain"}}, {"point", {3.0, 0.5, 0.1}}}}}};
+         {{{"t_s", 2.0}, {"robot_link", "bucket"}, {"other", "truck"}, {"p_W", {4.0, 1.0, 1.2}}},
+          {{"t_s", 2.5},
+           {"robot_link", "stick"},
+           {"other", "terrain"},
+           {"p_W", {3.0, 0.5, 0.1}}}}}};
     std::ofstream(*trial_ / "result.json") << result.dump(2);
 
     FailureExportOptions options;
@@ -197,7 +200,7 @@ TEST_F(FailureExport, TheManifestNamesEveryFile) {
             result_->layers.size() -
                 std::count_if(result_->layers.begin(), result_->layers.end(),
                               [](const ColoredMesh& l) { return l.name.rfind("robot_", 0) != 0; }));
-  // The first executed contact is on the bucket floor: it is the offending shape.
+  // The first executed contact is on the bucket: its shapes are the offending ones.
   for (const json& k : manifest["key_instants"]) {
     if (k["name"] == "first_contact") {
       EXPECT_THAT(k["offending_shapes"].get<std::vector<std::string>>(),
