@@ -124,10 +124,9 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
                             bool measure) {
     const Eigen::Vector4d q = world.q(), qd = world.qd();
     const Eigen::Vector4d tau = controller.update(qr, qdr, q, qd, dt);
-    // Viscous joint damping of the URDF <dynamics> acts with the actuator torque.
     const Eigen::Vector4d applied =
         tau.cwiseMax(-world.effort_limits()).cwiseMin(world.effort_limits());
-    world.step(applied - world.joint_damping().cwiseProduct(qd));
+    world.step(applied);  // SimWorld adds the joint damping
     if (!measure) return;
     const Eigen::Vector4d q1 = world.q(), qd1 = world.qd();
     report.energy_j += (applied.cwiseProduct(qd1)).cwiseAbs().sum() * dt;

@@ -245,7 +245,8 @@ class SimWorld {
   /// for diggable soil, which yields to the bucket (its resistance is not modelled).
   void set_bucket_terrain_collision(bool enabled);
 
-  /// Applies joint torques [N m] (clamped to the URDF effort limits) for one step and steps.
+  /// Applies actuator torques [N m] (clamped to the URDF effort limits), less the URDF joint
+  /// damping times the joint speed, for one step, and steps.
   void step(const Eigen::Vector4d& tau);
   double time() const;
   /// Contacts of arm links with scene bodies at the current step (points with depth >= 0).

@@ -462,7 +462,9 @@ bool SimWorld::in_truck_bed(const Eigen::Vector3d& p_W) const {
 void SimWorld::step(const Eigen::Vector4d& tau) {
   Impl& w = *impl_;
   for (int j = 0; j < kNumJoints; ++j) {
-    const double t = std::clamp(tau(j), -w.effort(j), w.effort(j));
+    // The actuator's torque within its limit, less the joint's viscous damping (URDF <dynamics>).
+    const double t =
+        std::clamp(tau(j), -w.effort(j), w.effort(j)) - w.damping(j) * w.arm->getJointVel(j);
     w.arm->addJointTorque(j, static_cast<btScalar>(t));
   }
   w.world.stepSimulation(static_cast<btScalar>(w.settings.time_step_s), 0);

@@ -16,8 +16,19 @@
   psi = 0 is level carry (mouth up, e.g. q = (0, 30, 90, 30) deg), psi ~ 90 deg teeth down
   (digging), psi ~ 150..180 deg dumping (mouth down).
 
-  Inertial values are estimates for the class (solid-box formulas over the collision envelope),
-  to be refined by the physics work. Effort limits are hydraulic-class joint torques [N m].
+  Masses [kg] (used by the Bullet execution harness, core/sim): undercarriage 8000, house with
+  counterweight 9000, boom 1800, stick 900, bucket 700; 20.4 t in all, the operating weight of a
+  20-tonne-class excavator (the class's published operating weights are 19.5..21 t; boom, stick
+  and bucket masses are in the usual proportion of the front attachment, ~15% of the machine).
+  Inertias are solid-box formulas (I = m (a^2 + b^2) / 12) over each link's envelope, about the
+  COM, in the link frame (the <inertial> comments name the box). Bucket payload is not here: the
+  harness simulates the soil as particles.
+  Effort limits are joint torques [N m] of the hydraulic cylinders at working pressure
+  (cylinder force x lever arm; the class's bucket digging force ~140 kN at the 1.5 m tip radius
+  gives ~210 kN m, derated to 80 kN m at the bucket linkage's poorest angle); they hold the loaded
+  arm at full reach with margin (boom: ~200 kN m of gravity torque at the carry pose, loaded).
+  <dynamics damping> is viscous joint damping [N m s / rad] (oil flow losses in lines and
+  valves), about 10% of each joint's torque limit at its rate limit; no Coulomb friction.
 -->
 <robot name="backhoe_20t">
 
@@ -43,6 +54,7 @@
     <axis xyz="0 0 1"/>
     <!-- +-180 deg, kept just inside (-pi, pi] -->
     <limit lower="-3.14159" upper="3.14159" effort="70000" velocity="0.9"/>
+    <dynamics damping="8000" friction="0"/>
   </joint>
 
   <!-- Upper structure (house): engine, counterweight behind, cab front left. The space in
@@ -74,6 +86,7 @@
     <axis xyz="0 -1 0"/>
     <!-- -20 .. 55 deg -->
     <limit lower="-0.3490658503988659" upper="0.9599310885968813" effort="300000" velocity="0.5"/>
+    <dynamics damping="60000" friction="0"/>
   </joint>
 
   <!-- Boom: x axis along the straight foot-to-stick-pivot line (5.7 m). The real boom is
@@ -104,6 +117,7 @@
     <axis xyz="0 1 0"/>
     <!-- 45 .. 145 deg -->
     <limit lower="0.7853981633974483" upper="2.5307274153917776" effort="150000" velocity="0.6"/>
+    <dynamics damping="25000" friction="0"/>
   </joint>
 
   <!-- Stick: 2.9 m pivot to bucket pivot; the box stops 0.35 m short of the bucket pivot
@@ -131,6 +145,7 @@
     <axis xyz="0 1 0"/>
     <!-- -70 .. 80 deg -->
     <limit lower="-1.2217304763960306" upper="1.3962634015954636" effort="80000" velocity="0.9"/>
+    <dynamics damping="9000" friction="0"/>
   </joint>
 
   <!-- Bucket (1.2 m wide, about 1.2 m^3 struck): x axis from the pivot to the cutting edge (1.5 m).

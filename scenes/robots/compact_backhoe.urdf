@@ -17,6 +17,9 @@
   Inertial values are estimates for the class (solid-box formulas over the collision envelope),
   to be refined by the physics work. The base carries the whole tractor (with the loader), the
   upper structure is only the swing casting. Effort limits are hydraulic-class torques [N m].
+  Mass, inertia and effort values follow backhoe.urdf's method (solid boxes over each link's
+  envelope; cylinder force x lever arm). <dynamics damping> [N m s / rad] is about 10% of each
+  joint's torque limit at its rate limit, as in backhoe.urdf.
 -->
 <robot name="compact_backhoe">
 
@@ -78,6 +81,7 @@
     <axis xyz="0 0 1"/>
     <!-- -95 .. 95 deg -->
     <limit lower="-1.6580627893946132" upper="1.6580627893946132" effort="12000" velocity="0.8"/>
+    <dynamics damping="1500" friction="0"/>
   </joint>
 
   <!-- Swing casting. -->
@@ -104,6 +108,7 @@
     <axis xyz="0 -1 0"/>
     <!-- -10 .. 70 deg -->
     <limit lower="-0.17453292519943295" upper="1.2217304763960306" effort="45000" velocity="0.6"/>
+    <dynamics damping="7500" friction="0"/>
   </joint>
 
   <!-- Boom: 2.8 m foot to stick pivot, bent at the knee (1.5, 0, 0.45). -->
@@ -132,6 +137,7 @@
     <axis xyz="0 1 0"/>
     <!-- 40 .. 150 deg -->
     <limit lower="0.6981317007977318" upper="2.6179938779914944" effort="22000" velocity="0.7"/>
+    <dynamics damping="3100" friction="0"/>
   </joint>
 
   <!-- Stick: 1.6 m pivot to bucket pivot; the box stops 0.2 m short of the bucket pivot. -->
@@ -159,6 +165,7 @@
     <axis xyz="0 1 0"/>
     <!-- -80 .. 90 deg -->
     <limit lower="-1.3962634015954636" upper="1.5707963267948966" effort="12000" velocity="1"/>
+    <dynamics damping="1200" friction="0"/>
   </joint>
 
   <!-- Bucket (0.6 m wide, about 0.2 m^3): x from the pivot to the cutting edge (0.8 m),

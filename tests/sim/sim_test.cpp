@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "core/scene/scene.h"
 #include "core/sim/execution.h"
@@ -186,10 +187,14 @@ TEST(Execute, JointStepResponseSettles) {
       else if (settled_at < 0)
         settled_at = (k + 1) * dt;
     }
-    // (s + w)^3 with the PID zero at -w/3: 2% settling ~ 8/w, overshoot ~ 35% in theory.
+    std::cout << robot.joint_names()[j] << ": settled (2%) in " << settled_at << " s, overshoot "
+              << 100 * overshoot << "%\n";
+    // (s + w)^3 with the PID zero at -w/3, plus the URDF joint damping: measured 2% settling
+    // 7.9/w (swing) .. 9.7/w (bucket), overshoot 23..25% (core/sim/README.md).
     EXPECT_GT(settled_at, 0.0) << "joint " << j;
-    EXPECT_LT(settled_at, 9.0 / w) << "joint " << j;
-    EXPECT_LT(overshoot, 0.45) << "joint " << j;
+    EXPECT_LT(settled_at, 10.5 / w) << "joint " << j;
+    EXPECT_LT(overshoot, 0.30) << "joint " << j;
+    EXPECT_GT(overshoot, 0.10) << "joint " << j;  // a real PID zero, not a critically damped fake
   }
 }
 
