@@ -20,6 +20,7 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
   const TaskSpec& task = task_name.empty() ? scene.tasks.front() : scene.task(task_name);
   task_name_ = task.name;
   const Eigen::Isometry3d X_BW = scene.robot.X_WB.inverse();
+  std::optional<Eigen::AlignedBox3d> dig_zone_W;  // of the phase before, when a dig
   for (const PhaseSpec& spec : task.phases) {
     PhasePlan phase;
     phase.spec = spec;
@@ -27,6 +28,19 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
     for (const AnchoredPose& via : spec.via) phase.via_B.push_back(to_base(scene, X_BW, via));
     phase.constraints = ConstraintSet::from_scene(scene, spec.constraints, spec.loaded);
     phase.allow.bucket_terrain = spec.kind == PhaseKind::kDig;
+    // The phase after a dig starts with the bucket where the dig left it, in or just above the
+    // soil: it may touch the terrain while its tip is still in the dig's soil region (and
+    // nowhere else), so it can lift the bucket out.
+    if (spec.kind != PhaseKind::kDig) phase.allow.bucket_terrain_zone_W = dig_zone_W;
+    dig_zone_W.reset();
+    if (spec.kind == PhaseKind::kDig) {
+      Eigen::AlignedBox3d zone(scene.anchor_point(spec.goal.anchor) + spec.goal.offset_W);
+      for (const AnchoredPose& via : spec.via) {
+        zone.extend(Eigen::Vector3d(scene.anchor_point(via.anchor) + via.offset_W));
+      }
+      const Eigen::Vector3d margin = Eigen::Vector3d::Constant(kDigZoneMargin_m);
+      dig_zone_W = Eigen::AlignedBox3d(zone.min() - margin, zone.max() + margin);
+    }
     phases_.push_back(std::move(phase));
   }
 }

@@ -18,8 +18,16 @@ struct PhasePlan {
   ContactAllowance allow;
 };
 
+/// Contact allowances: a dig phase lets the bucket touch the terrain; the phase right after a
+/// dig lets it touch the terrain while the bucket tip is inside the dig zone (the box of the
+/// dig's via points and goal grown by kDigZoneMargin_m): it starts where the dig ended, in or
+/// just above the soil, and may lift the bucket out of it. The conservative map backends (the
+/// octree's voxels, the fast checker's padding) otherwise see the dig's end, 0.1 m above the
+/// pile, as terrain contact and reject the carry's start.
 class TaskSequencer {
  public:
+  static constexpr double kDigZoneMargin_m = 0.5;
+
   /// Resolves every phase of `task_name` (the scene's first task when empty). Throws SceneError
   /// for an unknown task.
   TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name = "");

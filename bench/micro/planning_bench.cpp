@@ -1,14 +1,17 @@
 // RRTConnect on the truck_loading carry phase (start: the dig goal's IK solution), through the
-// CollisionWorld interface, so each collision backend drops in as one more world factory. Only
-// the exact FCL scene backend ("exact") exists as this is written; add the perceived octree and
-// the fast checker to worlds() when they land and compare the medians in the same run.
-// Each iteration is one solve with a new seed (seed = iteration index, deterministic sequence).
+// CollisionWorld interface, on each collision backend: the exact FCL scene, the octree
+// (fcl::OcTree) and the fast checker on the oracle map at 0.1 m, as `backhoe-bench run
+// --backend` builds them. Compare the medians of one run (the octree is the baseline of the
+// fast checker). Each iteration is one solve with a new seed (seed = iteration index, a
+// deterministic sequence); counters: success rate and collision checks per solve.
 #include <benchmark/benchmark.h>
 
 #include <functional>
 #include <memory>
 
+#include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
+#include "core/collision/octree_world.h"
 #include "core/scene/scene.h"
 #include "planners/registry.h"
 #include "planners/task_sequencer.h"
@@ -21,6 +24,10 @@ struct Setup {
   Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
   TaskSequencer sequencer{scene, robot};
   std::unique_ptr<CollisionWorld> exact = std::make_unique<FclSceneWorld>(robot, scene);
+  VoxelMap map = oracle_voxel_map(scene, 0.1);
+  std::unique_ptr<CollisionWorld> octree =
+      std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map);
+  std::unique_ptr<CollisionWorld> fast = std::make_unique<FastWorld>(robot, scene.robot.X_WB, map);
 
   size_t carry_index() const {
     for (size_t i = 0; i < sequencer.phases().size(); ++i) {
@@ -67,21 +74,38 @@ void run(benchmark::State& state, const std::string& planner_name, const std::st
       benchmark::Counter(static_cast<double>(checks) / static_cast<double>(seed));
 }
 
-void BM_RRTConnect_Carry_Exact(benchmark::State& state) {
-  run(state, "rrtconnect", "", *setup().exact);
+const CollisionWorld& world(int backend) {
+  Setup& s = setup();
+  return backend == 0 ? *s.exact : backend == 1 ? *s.octree : *s.fast;
 }
-void BM_RRTConnectConstrained_Carry_Exact_ExactManifold(benchmark::State& state) {
-  run(state, "rrtconnect-constrained", "exact", *setup().exact);
+const char* const kBackends[] = {"exact", "octree", "fast"};
+
+void BM_RRTConnect_Carry(benchmark::State& state) {
+  run(state, "rrtconnect", "", world(static_cast<int>(state.range(0))));
+  state.SetLabel(kBackends[state.range(0)]);
 }
-void BM_RRTConnectConstrained_Carry_Exact_ProjectedManifold(benchmark::State& state) {
-  run(state, "rrtconnect-constrained", "projected", *setup().exact);
+void BM_RRTConnectConstrained_Carry_ExactManifold(benchmark::State& state) {
+  run(state, "rrtconnect-constrained", "exact", world(static_cast<int>(state.range(0))));
+  state.SetLabel(kBackends[state.range(0)]);
+}
+void BM_RRTConnectConstrained_Carry_ProjectedManifold(benchmark::State& state) {
+  run(state, "rrtconnect-constrained", "projected", world(static_cast<int>(state.range(0))));
+  state.SetLabel(kBackends[state.range(0)]);
 }
 
-BENCHMARK(BM_RRTConnect_Carry_Exact)->Unit(benchmark::kMillisecond)->Iterations(20)->Repetitions(1);
-BENCHMARK(BM_RRTConnectConstrained_Carry_Exact_ExactManifold)
+BENCHMARK(BM_RRTConnect_Carry)
+    ->DenseRange(0, 2)
+    ->ArgName("backend")
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
-BENCHMARK(BM_RRTConnectConstrained_Carry_Exact_ProjectedManifold)
+BENCHMARK(BM_RRTConnectConstrained_Carry_ExactManifold)
+    ->DenseRange(0, 2)
+    ->ArgName("backend")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(20);
+BENCHMARK(BM_RRTConnectConstrained_Carry_ProjectedManifold)
+    ->DenseRange(0, 2)
+    ->ArgName("backend")
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
 

@@ -32,7 +32,7 @@ std::string CollisionWorld::admissibility(const Eigen::Vector4d& q) const {
 bool CollisionWorld::is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
   checks_.fetch_add(1, std::memory_order_relaxed);
   if (!admissibility(q).empty()) return false;
-  return do_is_valid(q, allow);
+  return do_is_valid(q, resolve(q, allow));
 }
 
 bool CollisionWorld::is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
@@ -73,13 +73,13 @@ CollisionResult CollisionWorld::check(const Eigen::Vector4d& q,
     result.valid = false;
     return result;
   }
-  do_check(q, allow, &result);
+  do_check(q, resolve(q, allow), &result);
   return result;
 }
 
 double CollisionWorld::clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
   if (!q.allFinite()) return std::numeric_limits<double>::quiet_NaN();
-  return do_clearance(q, allow);
+  return do_clearance(q, resolve(q, allow));
 }
 
 PointProximity CollisionWorld::nearest_obstacle(const Eigen::Vector3d& p_W) const {

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 #include <atomic>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,27 @@ namespace backhoe {
 /// may touch the terrain (soil); everything else still counts.
 struct ContactAllowance {
   bool bucket_terrain = false;
+  /// The bucket may also touch the terrain while its tip (Backhoe::task_pose) is inside this
+  /// axis-aligned box of W: the soil region of the dig a carry starts from, so the carry may
+  /// lift the bucket out of the soil it has just dug. Empty: nowhere beyond bucket_terrain.
+  std::optional<Eigen::AlignedBox3d> bucket_terrain_zone_W;
+
+  /// The allowance at configuration q: bucket_terrain also when q's tip is inside the zone.
+  /// p_WT: the bucket tip in W.
+  ContactAllowance at(const Eigen::Vector3d& p_WT) const {
+    ContactAllowance out;
+    out.bucket_terrain =
+        bucket_terrain || (bucket_terrain_zone_W && bucket_terrain_zone_W->contains(p_WT));
+    return out;
+  }
+  bool operator==(const ContactAllowance& o) const {
+    return bucket_terrain == o.bucket_terrain &&
+           bucket_terrain_zone_W.has_value() == o.bucket_terrain_zone_W.has_value() &&
+           (!bucket_terrain_zone_W ||
+            (bucket_terrain_zone_W->min() == o.bucket_terrain_zone_W->min() &&
+             bucket_terrain_zone_W->max() == o.bucket_terrain_zone_W->max()));
+  }
+  bool operator!=(const ContactAllowance& o) const { return !(*this == o); }
 };
 
 /// One pair in contact (or, for self collision, two robot parts).
@@ -78,7 +100,8 @@ class CollisionWorld {
 
  protected:
   CollisionWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB);
-  /// q is finite and within limits when these are called.
+  /// q is finite and within limits when these are called; `allow` has no zone (resolved at q by
+  /// the public entry points), except in do_is_motion_valid, whose configurations differ.
   virtual bool do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const = 0;
   virtual void do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
                         CollisionResult* result) const = 0;
@@ -91,6 +114,12 @@ class CollisionWorld {
   virtual bool do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
                                   int segments, const ContactAllowance& allow) const;
   void count_checks(uint64_t n) const { checks_.fetch_add(n, std::memory_order_relaxed); }
+
+  /// The bucket tip of q in W, for resolving an allowance zone.
+  Eigen::Vector3d tip_W(const Eigen::Vector4d& q) const { return X_WB_ * robot_.task_pose(q).p; }
+  ContactAllowance resolve(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
+    return allow.bucket_terrain_zone_W ? allow.at(tip_W(q)) : allow;
+  }
 
  private:
   /// Empty when q is admissible, otherwise why not (NaN, a joint outside its limits).

@@ -124,6 +124,7 @@ struct FastWorld::Impl {
   std::vector<int> env_shapes;  // shapes tested against the map (not the undercarriage)
   std::vector<std::pair<int, int>> self_pairs;
   std::vector<char> bucket;
+  float tip_L[3] = {0, 0, 0};  // bucket tip in the bucket link frame
   // Box shapes in their link frame (self collision of two boxes is an exact OBB test).
   std::vector<char> is_box;
   std::vector<Pose3f> X_LS;
@@ -369,14 +370,35 @@ struct FastWorld::Impl {
     return 0;
   }
 
-  // The lanes of `mask` that are not valid (0: all valid), exiting at the first found.
+  // The lanes of `mask` that are not valid (0: all valid), exiting at the first found. The
+  // bucket's shapes go against the field without terrain in the lanes where the allowance
+  // (its zone resolved per lane at the lane's tip) lets the bucket touch the terrain.
   template <int W>
   Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask,
                      const ContactAllowance& allow) const {
     PosesW<W> X;
     fk<W>(q, &X);
+    Mask dig = allow.bucket_terrain ? mask : 0u;
+    if (allow.bucket_terrain_zone_W && !allow.bucket_terrain) {
+      const int b = static_cast<int>(LinkId::kBucket);
+      for (int l = 0; l < W; ++l) {
+        Eigen::Vector3d p;
+        for (int k = 0; k < 3; ++k) {
+          p(k) = X.r[b][3 * k][l] * tip_L[0] + X.r[b][3 * k + 1][l] * tip_L[1] +
+                 X.r[b][3 * k + 2][l] * tip_L[2] + X.t[b][k][l];
+        }
+        if (allow.bucket_terrain_zone_W->contains(p)) dig |= 1u << l;
+      }
+      dig &= mask;
+    }
     for (int s : env_shapes) {
-      if (const Mask hit = shape_hits<W>(X, s, field_for(s, allow), mask)) return hit;
+      if (bucket[s] && obstacles && dig != 0) {
+        if (const Mask hit = shape_hits<W>(X, s, *obstacles, dig)) return hit;
+        if ((mask & ~dig) == 0) continue;
+        if (const Mask hit = shape_hits<W>(X, s, *all, mask & ~dig)) return hit;
+      } else if (const Mask hit = shape_hits<W>(X, s, *all, mask)) {
+        return hit;
+      }
     }
     return self_hits<W>(X, mask);
   }
@@ -447,6 +469,11 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
         }
       }
     }
+  }
+  {
+    const Eigen::Vector3d tip_L = X_BL0[static_cast<int>(LinkId::kBucket)].inverse() *
+                                  robot.task_pose(Eigen::Vector4d::Zero()).p;
+    for (int k = 0; k < 3; ++k) m.tip_L[k] = static_cast<float>(tip_L(k));
   }
   m.bucket.resize(m.model.shapes.size());
   for (const LinkShape& shape : robot.collision_shapes()) {

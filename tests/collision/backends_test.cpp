@@ -355,6 +355,44 @@ TEST(Backends, DigAllowanceLetsTheBucketIntoTheTerrainOnly) {
   }
 }
 
+TEST(Backends, DigZoneAllowsTerrainContactOnlyWhileTheTipIsInside) {
+  const Backends& b = flat_backends();
+  TaskPose pose;
+  pose.p = Eigen::Vector3d(7.0, 0.0, -0.4);
+  pose.psi = 95 * kDeg;
+  const IkResult ik = robot().inverse_kinematics(pose);
+  ASSERT_TRUE(ik.ok());
+  ContactAllowance inside, elsewhere;
+  inside.bucket_terrain_zone_W =
+      Eigen::AlignedBox3d(Eigen::Vector3d(6, -1, -1), Eigen::Vector3d(8, 1, 0.5));
+  elsewhere.bucket_terrain_zone_W =
+      Eigen::AlignedBox3d(Eigen::Vector3d(-8, -1, -1), Eigen::Vector3d(-6, 1, 0.5));
+  for (const CollisionWorld* w : b.all()) {
+    EXPECT_TRUE(w->is_valid(ik.q, inside)) << w->name() << ": " << w->check(ik.q, inside).reason;
+    EXPECT_FALSE(w->is_valid(ik.q, elsewhere)) << w->name();
+    EXPECT_THAT(w->check(ik.q, elsewhere).reason, HasSubstr("terrain")) << w->name();
+  }
+  // A dig stroke swinging out of the zone: the edge check (8 configurations per call on the
+  // fast backend, the zone resolved per configuration) agrees with the point checks.
+  pose.p = Eigen::Vector3d(7.0, 0.0, -0.1);
+  const IkResult shallow = robot().inverse_kinematics(pose);
+  ASSERT_TRUE(shallow.ok());
+  for (double swing_deg : {3.0, 8.0, 20.0, 40.0}) {
+    Eigen::Vector4d q1 = shallow.q;
+    q1(0) += swing_deg * kDeg;
+    for (const CollisionWorld* w : b.all()) {
+      bool expected = true;
+      const int segments = static_cast<int>(std::ceil(swing_deg * kDeg / 0.01));
+      for (int k = 0; k <= segments && expected; ++k) {
+        expected =
+            w->is_valid(shallow.q + (static_cast<double>(k) / segments) * (q1 - shallow.q), inside);
+      }
+      EXPECT_EQ(w->is_motion_valid(shallow.q, q1, 0.01, inside), expected)
+          << w->name() << " swing " << swing_deg;
+    }
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Cross-check on random configurations (the 100,000-configuration sweep is
 // bench/micro/collision_crosscheck).
