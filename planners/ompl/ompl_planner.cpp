@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <iomanip>
+#include <limits>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -383,6 +385,41 @@ std::string fmt(double v) {
   return os.str();
 }
 
+// OMPL's PathGeometric length, smoothness and clearance of a joint-space path: the path is
+// copied into a plain 4-D joint space so the figures are in joint units whatever chart the
+// planner searched in; the clearance is the world's (the planning backend's) at the way-points,
+// as OMPL takes the validity checker's clearance at the path's states.
+struct PathFigures {
+  double length_rad = 0.0, smoothness = 0.0, clearance_m = 0.0;
+};
+PathFigures path_figures(const Backhoe& robot, const CollisionWorld& world,
+                         const ContactAllowance& allow, const std::vector<Eigen::Vector4d>& q) {
+  auto space = std::make_shared<ob::RealVectorStateSpace>(4);
+  ob::RealVectorBounds bounds(4);
+  for (int j = 0; j < kNumJoints; ++j) {
+    bounds.setLow(j, robot.limits()[j].lower_rad);
+    bounds.setHigh(j, robot.limits()[j].upper_rad);
+  }
+  space->setBounds(bounds);
+  auto si = std::make_shared<ob::SpaceInformation>(space);
+  si->setStateValidityChecker([](const ob::State*) { return true; });
+  si->setup();
+  og::PathGeometric path(si);
+  ob::State* st = si->allocState();
+  for (const Eigen::Vector4d& qi : q) {
+    for (int j = 0; j < 4; ++j) st->as<ob::RealVectorStateSpace::StateType>()->values[j] = qi(j);
+    path.append(st);
+  }
+  si->freeState(st);
+  PathFigures f;
+  f.length_rad = path.length();
+  f.smoothness = path.smoothness();
+  f.clearance_m = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector4d& qi : q)
+    f.clearance_m = std::min(f.clearance_m, world.clearance(qi, allow));
+  return f;
+}
+
 double unwrap_near(double angle, double reference) {
   return angle + kTwoPi * std::round((reference - angle) / kTwoPi);
 }
@@ -392,7 +429,7 @@ double unwrap_near(double angle, double reference) {
 // Everything one solve builds; PRM keeps it across the queries of one scene.
 struct OmplPlanner::Roadmap {
   const CollisionWorld* world = nullptr;
-  bool bucket_terrain = false;
+  ContactAllowance allow;
   Chart::Mode mode = Chart::Mode::kJoint;
   double psi_lo = 0.0, psi_hi = 0.0;
   std::unique_ptr<WorldQuery> query;
@@ -544,15 +581,14 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
   // The state space, validity and planner; PRM keeps them across queries of one scene.
   const uint64_t query_seed = problem.seed;
   const bool reuse = algorithm_ == "prm" && roadmap_ && roadmap_->world == &problem.world &&
-                     roadmap_->bucket_terrain == problem.allow.bucket_terrain &&
-                     roadmap_->mode == chart.mode &&
+                     roadmap_->allow == problem.allow && roadmap_->mode == chart.mode &&
                      (chart.mode == Chart::Mode::kJoint ||
                       (roadmap_->psi_lo == band_lo && roadmap_->psi_hi == band_hi &&
                        chart.mode == Chart::Mode::kPsi));
   if (!reuse) {
     auto rm = std::make_unique<Roadmap>();
     rm->world = &problem.world;
-    rm->bucket_terrain = problem.allow.bucket_terrain;
+    rm->allow = problem.allow;
     rm->mode = chart.mode;
     rm->psi_lo = band_lo;
     rm->psi_hi = band_hi;
@@ -699,12 +735,16 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
   result.stats.iterations = evaluations;
   const double search_s = elapsed();
   std::ostringstream info;
+  std::map<std::string, double> properties;
   if (algorithm_ == "prm") {
     const double construction =
         static_cast<SteppedPRM&>(*rm.planner).construction_time_s - construction_before;
     info << "roadmap " << (reuse ? "reused" : "new") << " (query " << rm.queries
          << "), construction time " << fmt(construction) << " s, query time "
          << fmt(search_s - construction) << " s; ";
+    properties["roadmap construction time REAL"] = construction;
+    properties["query time REAL"] = search_s - construction;
+    properties["roadmap reused BOOLEAN"] = reuse ? 1.0 : 0.0;
   }
   if (status != ob::PlannerStatus::EXACT_SOLUTION || !pdef->hasExactSolution()) {
     rm.planner->clearQuery();
@@ -716,6 +756,7 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
                                 : std::string("OMPL: ") + status.asString()));
     r.stats.graph_states = result.stats.graph_states;
     r.stats.iterations = evaluations;
+    r.stats.properties = std::move(properties);
     return r;
   }
 
@@ -723,16 +764,22 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
   og::PathGeometric geometric = *path;
   const double raw_length = geometric.length();
   const size_t raw_states = geometric.getStateCount();
+  std::vector<Eigen::Vector4d> raw_waypoints;
+  for (size_t i = 0; i < raw_states; ++i) {
+    raw_waypoints.push_back(chart.to_q(read_state(chart, geometric.getState(i))));
+  }
+  raw_waypoints.front() = q0;
   if (settings_.simplify) {
     const auto t0 = Clock::now();
     SeededSimplifier simplifier(rm.si, seed32(query_seed, "ompl/simplify"));
     simplifier.reduceVertices(geometric);
     simplifier.shortcutPath(geometric);
     simplifier.reduceVertices(geometric);
+    const double simplification_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    properties["simplification time REAL"] = simplification_s;
     info << "simplified length " << fmt(geometric.length()) << " (raw " << fmt(raw_length)
          << "), simplified states " << geometric.getStateCount() << " (raw " << raw_states
-         << "), simplification time "
-         << fmt(std::chrono::duration<double>(Clock::now() - t0).count()) << " s";
+         << "), simplification time " << fmt(simplification_s) << " s";
   } else {
     info << "length " << fmt(raw_length) << ", states " << raw_states;
   }
@@ -754,6 +801,9 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
                       std::to_string(i) + " and " + std::to_string(i + 1));
     }
   }
+  // The segment check above is OMPL's PathGeometric::check of the returned path.
+  properties[settings_.simplify ? "simplified correct solution BOOLEAN"
+                                : "correct solution BOOLEAN"] = 1.0;
   TimeParameterizationSettings timing;
   timing.acceleration_limit_rad_s2 = settings_.acceleration_limit_rad_s2;
   timing.velocity_scale = settings_.velocity_scale;
@@ -761,7 +811,20 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
   result.path = time_parameterize(waypoints, robot, timing);
   result.status = PlannerStatus::kExactSolution;
   result.message = info.str();
-  return finish(std::move(result));
+  result = finish(std::move(result));
+  // Path figures as OMPL's benchmark records them, after the timed solve (as there): the raw
+  // solution, and with simplification on the simplified one, in joint space [rad].
+  const auto record = [&](const std::string& prefix, const std::vector<Eigen::Vector4d>& q) {
+    const PathFigures f = path_figures(robot, problem.world, problem.allow, q);
+    properties[prefix + "solution length REAL"] = f.length_rad;
+    properties[prefix + "solution smoothness REAL"] = f.smoothness;
+    properties[prefix + "solution clearance REAL"] = f.clearance_m;
+    properties[prefix + "solution segments INTEGER"] = static_cast<double>(q.size() - 1);
+  };
+  record("", raw_waypoints);
+  if (settings_.simplify) record("simplified ", waypoints);
+  result.stats.properties = std::move(properties);
+  return result;
 }
 
 }  // namespace backhoe

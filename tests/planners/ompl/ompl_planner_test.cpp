@@ -143,6 +143,48 @@ TEST_F(OmplPlannerTest, PrmKeepsItsRoadmapAcrossQueriesUntilCleared) {
   const PlanResult third = planner.solve(problem(easy_goal_, 1));
   EXPECT_THAT(third.message, HasSubstr("roadmap new"));
   EXPECT_EQ(third.path.ys(), first.path.ys()) << "after clear() the first query repeats";
+  // Construction and query time apart, in OMPL's property naming.
+  for (const PlanResult* r : {&first, &second}) {
+    ASSERT_EQ(r->stats.properties.count("roadmap construction time REAL"), 1u);
+    ASSERT_EQ(r->stats.properties.count("query time REAL"), 1u);
+    EXPECT_GE(r->stats.properties.at("query time REAL"), 0.0);
+    EXPECT_LE(r->stats.properties.at("roadmap construction time REAL") +
+                  r->stats.properties.at("query time REAL"),
+              r->stats.planning_time_s + 1e-9);
+  }
+  EXPECT_EQ(first.stats.properties.at("roadmap reused BOOLEAN"), 0.0);
+  EXPECT_EQ(second.stats.properties.at("roadmap reused BOOLEAN"), 1.0);
+}
+
+TEST_F(OmplPlannerTest, SimplificationIsReportedAsOmplsBenchmarkDoes) {
+  OmplPlanner planner("rrtconnect", false);
+  const PlanResult on = planner.solve(problem(carry_goal_, 4));
+  ASSERT_EQ(on.status, PlannerStatus::kExactSolution) << on.message;
+  const auto& p = on.stats.properties;
+  for (const char* key :
+       {"simplification time REAL", "solution length REAL", "solution smoothness REAL",
+        "solution clearance REAL", "simplified solution length REAL",
+        "simplified solution smoothness REAL", "simplified solution clearance REAL",
+        "simplified correct solution BOOLEAN"}) {
+    EXPECT_EQ(p.count(key), 1u) << key;
+  }
+  // Shortcutting never lengthens the path; the start-goal distance bounds it from below.
+  const Eigen::Vector4d q_first = on.path.ys().row(0).transpose();
+  const Eigen::Vector4d q_last = on.path.ys().row(on.path.ys().rows() - 1).transpose();
+  const double direct = (q_last - q_first).norm();
+  EXPECT_LE(p.at("simplified solution length REAL"), p.at("solution length REAL") + 1e-9);
+  EXPECT_GE(p.at("simplified solution length REAL"), direct - 1e-6);
+  EXPECT_EQ(p.at("simplified correct solution BOOLEAN"), 1.0);
+  EXPECT_GT(p.at("simplified solution clearance REAL"), 0.0);
+  EXPECT_LE(p.at("simplified solution clearance REAL"), world_->clearance(q_last) + 1e-9);
+  planner.params().set("simplify", "0");
+  const PlanResult off = planner.solve(problem(carry_goal_, 4));
+  ASSERT_EQ(off.status, PlannerStatus::kExactSolution) << off.message;
+  EXPECT_EQ(off.stats.properties.count("simplification time REAL"), 0u);
+  EXPECT_EQ(off.stats.properties.count("simplified solution length REAL"), 0u);
+  EXPECT_EQ(off.stats.properties.at("correct solution BOOLEAN"), 1.0);
+  EXPECT_NEAR(off.stats.properties.at("solution length REAL"), p.at("solution length REAL"), 1e-9)
+      << "the same seed searches the same raw path";
 }
 
 TEST_F(OmplPlannerTest, DifferentSeedsGiveDifferentPathsAndTheSameSeedTheSamePath) {
