@@ -1,12 +1,23 @@
 # The trial runner is a library so tests can drive it without spawning the CLI.
 backhoe_add_library(bench_runner
   SOURCES run_trial.cpp
-  DEPS backhoe::planners backhoe::collision backhoe::scene backhoe::robot)
+  DEPS backhoe::planners backhoe::collision backhoe::scene backhoe::robot backhoe::perception)
 target_link_libraries(backhoe_bench_runner PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_definitions(backhoe_bench_runner PRIVATE BACKHOE_VERSION="${PROJECT_VERSION}")
 
+# Experiments (child process per trial), OMPL .log / SQLite / JSON results, reports.
+find_package(SQLite3 REQUIRED)
+backhoe_add_library(bench_experiment
+  SOURCES experiment.cpp results_writer.cpp results_compare.cpp report.cpp
+  DEPS backhoe::planners backhoe::scene backhoe::robot backhoe::control nlohmann_json::nlohmann_json)
+target_link_libraries(backhoe_bench_experiment PRIVATE SQLite::SQLite3 yaml-cpp)
+target_compile_definitions(backhoe_bench_experiment PRIVATE
+  BACKHOE_VERSION="${PROJECT_VERSION}"
+  BACKHOE_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/report/plots.py")
+
 add_executable(backhoe-bench main.cpp demo_command.cpp perceive_command.cpp export_command.cpp)
-target_link_libraries(backhoe-bench PRIVATE backhoe::bench_runner backhoe::planner_dmp CLI11::CLI11
+target_link_libraries(backhoe-bench PRIVATE backhoe::bench_runner backhoe::bench_experiment
+                      backhoe::planner_dmp CLI11::CLI11
                       spdlog::spdlog
                       backhoe::perception backhoe::export nlohmann_json::nlohmann_json
                       backhoe_warnings)

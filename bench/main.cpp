@@ -13,12 +13,17 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <new>
 #include <string>
 #include <vector>
 
 #include "bench/demo_command.h"
+#include "bench/experiment.h"
 #include "bench/export_command.h"
 #include "bench/perceive_command.h"
+#include "bench/report.h"
+#include "bench/results_compare.h"
+#include "bench/results_writer.h"
 #include "bench/run_trial.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/robot/backhoe.h"
@@ -159,6 +164,13 @@ int main(int argc, char** argv) {
                   "voxelised from the scene); paths are always checked on the exact scene");
   run->add_option("--map-resolution", run_options.map_resolution_m,
                   "Voxel size of the map backends [m]");
+  run->add_option("--map-source", run_options.map_source,
+                  "Map of the map backends: oracle (voxelised scene) or perceived (the sensor "
+                  "rig and perception pipeline at the initial pose)");
+  std::string perturbation_text;
+  run->add_option("--perturbation", perturbation_text,
+                  "Scene variation as JSON, e.g. "
+                  "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");
 
   DemoGenerateOptions demo_options;
   auto* demo = app.add_subcommand("demo", "Demonstrations for the DMP skills");
@@ -180,6 +192,49 @@ int main(int argc, char** argv) {
   ExportCommandOptions export_options;
   auto* export_cmd = add_export_command(&app, &export_options);
 
+  std::string experiment_file;
+  RunnerOptions runner_options;
+  std::string shard_text = "1/1";
+  bool no_progress = false;
+  auto* experiment = app.add_subcommand(
+      "experiment", "Run an experiment file: every trial in a child process, then the results");
+  experiment->add_option("FILE", experiment_file, "Experiment YAML (scenes/experiments/)")
+      ->required();
+  experiment->add_option("--out", runner_options.out_dir,
+                         "Result folder (default results/local/<experiment name>)");
+  experiment->add_option("--jobs", runner_options.jobs, "Trials run at the same time")
+      ->check(CLI::PositiveNumber);
+  experiment->add_option("--shard", shard_text,
+                         "Run only slice K of N of the trials (K/N, 1-based; see merge)");
+  experiment->add_flag("--no-progress", no_progress, "No progress bar, one line per trial");
+
+  std::string report_dir;
+  auto* report = app.add_subcommand("report", "Write report.md and report.html of a result folder");
+  report->add_option("DIR", report_dir, "Result folder of `experiment`")->required();
+
+  std::string merge_out;
+  std::vector<std::string> merge_inputs;
+  auto* merge = app.add_subcommand("merge", "Combine result folders (shards) into one");
+  merge->add_option("--out", merge_out, "Merged result folder")->required();
+  merge->add_option("INPUTS", merge_inputs, "Result folders to merge")->required();
+
+  CompareOptions compare_options;
+  auto* compare = app.add_subcommand(
+      "compare", "CI benchmark: compare a result folder with a baseline (or update the baseline)");
+  compare->add_option("--current", compare_options.current_dir, "Result folder of this run")
+      ->required();
+  compare->add_option("--baseline", compare_options.baseline_dir, "Baseline folder")->required();
+  compare->add_option("--calibration", compare_options.calibration_file,
+                      "Google Benchmark JSON of the calibration benchmark run in this job");
+  compare->add_option("--max-success-drop", compare_options.max_success_drop,
+                      "Fail when a success rate drops by more than this (absolute)");
+  compare->add_option("--max-spill-rise", compare_options.max_spill_rise,
+                      "Fail when the mean spill fraction rises by more than this (absolute)");
+  compare->add_option("--warn-time-ratio", compare_options.warn_time_ratio,
+                      "Warn when the normalised median planning time grows by this factor");
+  compare->add_flag("--update", compare_options.update,
+                    "Write the current results and calibration as the new baseline");
+
   // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
   // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
 
@@ -200,7 +255,37 @@ int main(int argc, char** argv) {
     if (demo_generate->parsed()) return cmd_demo_generate(demo_options, scenes_dir);
     if (perceive->parsed()) return run_perceive(perceive_options, std::cout);
     if (export_cmd->parsed()) return run_export(export_options, std::cout);
+    if (experiment->parsed()) {
+      const ExperimentSpec spec = load_experiment(experiment_file, default_scenes_dir());
+      std::tie(runner_options.shard_k, runner_options.shard_n) = parse_shard(shard_text);
+      if (runner_options.out_dir.empty()) runner_options.out_dir = "results/local/" + spec.name;
+      runner_options.progress_bar = !no_progress;
+      const int failed = run_experiment(spec, runner_options, std::cout);
+      if (failed < 0) return 130;
+      std::cout << "results: " << runner_options.out_dir
+                << " (logs/*.log, results.db, summary.json); report with `backhoe-bench report "
+                << runner_options.out_dir << "`\n";
+      return 0;
+    }
+    if (report->parsed()) return run_report(report_dir, std::cout);
+    if (compare->parsed()) return compare_results(compare_options, std::cout);
+    if (merge->parsed()) {
+      const ResultsSummary summary = merge_results(merge_out, merge_inputs);
+      std::cout << "merged " << summary.trials << " trials into " << merge_out << "\n"
+                << summary.text;
+      return 0;
+    }
     if (run->parsed()) {
+      if (!perturbation_text.empty()) {
+        nlohmann::json j;
+        try {
+          j = nlohmann::json::parse(perturbation_text);
+        } catch (const nlohmann::json::exception& e) {
+          std::cerr << "error: --perturbation '" << perturbation_text << "': " << e.what() << "\n";
+          return 2;
+        }
+        run_options.perturbation = perturbation_from_json(j, "--perturbation");
+      }
       for (const std::string& p : params) {
         const auto eq = p.find('=');
         if (eq == std::string::npos || eq == 0) {
@@ -213,6 +298,10 @@ int main(int argc, char** argv) {
       std::cout << summary.text;
       return 0;
     }
+  } catch (const std::bad_alloc&) {
+    // Exit status 3 tells the experiment runner the trial hit its memory limit.
+    std::cerr << "error: out of memory\n";
+    return 3;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

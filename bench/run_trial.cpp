@@ -17,8 +17,12 @@
 #include "core/collision/octree_world.h"
 #include "core/collision/voxel_map.h"
 #include "core/constraints/constraint_set.h"
+#include "core/perception/map_accuracy.h"
+#include "core/perception/pipeline.h"
+#include "core/perception/sensors.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
+#include "core/scene/seed.h"
 #include "planners/registry.h"
 #include "planners/task_sequencer.h"
 
@@ -93,6 +97,28 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
   return out;
 }
 
+// OMPL's PathGeometric::smoothness() on the path resampled every `dt` seconds (so planners
+// that emit 1 kHz samples and planners that emit a few way-points are scored alike): the sum over
+// consecutive triples of the squared discrete curvature 2 (pi - angle) / (a + b) in joint space.
+double path_smoothness(const Trajectory& path, double dt) {
+  if (path.size() < 3) return 0.0;
+  const Trajectory r = path.resample(dt);
+  double s = 0.0;
+  for (int i = 2; i < r.size(); ++i) {
+    const Eigen::Vector4d q0 = r.ys().row(i - 2).transpose();
+    const Eigen::Vector4d q1 = r.ys().row(i - 1).transpose();
+    const Eigen::Vector4d q2 = r.ys().row(i).transpose();
+    const double a = (q1 - q0).norm(), b = (q2 - q1).norm(), c = (q2 - q0).norm();
+    if (a <= 1e-12 || b <= 1e-12) continue;
+    const double cos_value = (a * a + b * b - c * c) / (2.0 * a * b);
+    if (cos_value > -1.0 && cos_value < 1.0) {
+      const double k = 2.0 * (M_PI - std::acos(cos_value)) / (a + b);
+      s += k * k;
+    }
+  }
+  return s;
+}
+
 std::string fixed(double v, int digits) {
   std::ostringstream os;
   os << std::fixed << std::setprecision(digits) << v;
@@ -103,7 +129,8 @@ std::string fixed(double v, int digits) {
 
 TrialSummary run_trial(const RunOptions& options) {
   // Everything that can be wrong with the input is found before anything is written.
-  const Scene scene = load_scene(options.scene_file);
+  Scene scene = load_scene(options.scene_file);
+  const PerturbationSample perturbation = perturb_scene(&scene, options.perturbation, options.seed);
   const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
   std::unique_ptr<Planner> planner = make_planner(options.planner);
   for (const auto& [name, value] : options.params) planner->params().set(name, value);
@@ -115,6 +142,10 @@ TrialSummary run_trial(const RunOptions& options) {
   if (options.backend != "exact" && options.backend != "fast" && options.backend != "octree") {
     throw std::invalid_argument("--backend '" + options.backend +
                                 "': expected exact, fast or octree");
+  }
+  if (options.map_source != "oracle" && options.map_source != "perceived") {
+    throw std::invalid_argument("--map-source '" + options.map_source +
+                                "': expected oracle or perceived");
   }
   if (!(options.map_resolution_m > 0.0) || !std::isfinite(options.map_resolution_m)) {
     throw std::invalid_argument("--map-resolution " + std::to_string(options.map_resolution_m) +
@@ -133,8 +164,51 @@ TrialSummary run_trial(const RunOptions& options) {
   const auto t_world = std::chrono::steady_clock::now();
   const FclSceneWorld world(robot, scene);
   std::unique_ptr<CollisionWorld> map_world;
+  double perception_time_s = 0.0;
+  json perception = nullptr;
   if (options.backend == "fast" || options.backend == "octree") {
-    const VoxelMap map = oracle_voxel_map(scene, options.map_resolution_m);
+    VoxelMap map;
+    if (options.map_source == "perceived") {
+      // One frame of the rig at the initial pose, as the machine sees the site before it moves.
+      const auto t_perceive = std::chrono::steady_clock::now();
+      PerceptionSettings settings;
+      settings.map.resolution_m = options.map_resolution_m;
+      settings.voxel_leaf_m = options.map_resolution_m;
+      PerceptionPipeline pipeline(robot, scene.robot.X_WB, settings);
+      const SensorSimulator sensors(scene, robot);
+      set_stereo_threads(1);
+      const FrameResult frame = pipeline.process(
+          sensors.simulate(scene.robot.initial_q, derive_seed(options.seed, "perception")));
+      const octomap::OcTree& tree = pipeline.map().octree();
+      const VoxelMap occupied = voxel_map_from_octree(tree);
+      map = voxel_map_from_octree(
+          tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
+                                            options.map_resolution_m));
+      perception_time_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t_perceive).count();
+      Eigen::Vector3d near_center = scene.robot.X_WB.translation();
+      double near_radius = 0.0;
+      if (scene.sensors.stereo) {
+        near_center =
+            sensor_pose(robot, scene.robot.X_WB, scene.robot.initial_q, scene.sensors.stereo->X_US)
+                .translation();
+        near_radius = scene.sensors.stereo->max_range_m;
+      }
+      const MapAccuracy accuracy =
+          evaluate_map(pipeline.map(), ground_truth_voxels(scene, options.map_resolution_m),
+                       near_center, near_radius, robot, scene.robot.X_WB, scene.robot.initial_q);
+      perception = {{"time_s", perception_time_s},
+                    {"map_iou", accuracy.all.iou()},
+                    {"precision", accuracy.all.precision()},
+                    {"recall", accuracy.all.recall()},
+                    {"occupied_voxels", map.occupied.size()},
+                    {"robot_leak_voxels", accuracy.robot_leak_voxels},
+                    {"warnings", frame.warnings}};
+      spdlog::info("perceived map: {} voxels in {:.3f} s, IoU {:.3f}", map.occupied.size(),
+                   perception_time_s, accuracy.all.iou());
+    } else {
+      map = oracle_voxel_map(scene, options.map_resolution_m);
+    }
     if (options.backend == "fast") {
       map_world = std::make_unique<FastWorld>(robot, scene.robot.X_WB, map);
     } else {
@@ -182,6 +256,8 @@ TrialSummary run_trial(const RunOptions& options) {
     record["planning_time_s"] = result.stats.planning_time_s;
     record["collision_checks"] = result.stats.collision_checks;
     record["graph_states"] = result.stats.graph_states;
+    record["iterations"] = result.stats.iterations;
+    record["properties"] = result.stats.properties;
     spdlog::info("phase {} ({}): {} in {:.4f} s{}{}", phase.spec.name, to_string(phase.spec.kind),
                  to_string(result.status), result.stats.planning_time_s,
                  result.message.empty() ? "" : ": ", result.message);
@@ -199,6 +275,7 @@ TrialSummary run_trial(const RunOptions& options) {
     const TaskPose reached = robot.task_pose(q_end);
     record["duration_s"] = result.path.duration();
     record["path_length_rad"] = result.path.path_length();
+    record["solution_smoothness"] = path_smoothness(result.path, 0.1);
     record["end_q"] = to_json(q_end);
     record["reached"] = to_json(reached);
     record["goal_error_m"] = (reached.p - phase.goal_B.p).norm();
@@ -254,6 +331,8 @@ TrialSummary run_trial(const RunOptions& options) {
       {"planner", {{"name", planner->name()}, {"params", params}}},
       {"collision_backend", planning_world.name()},
       {"map_resolution_m", map_world ? options.map_resolution_m : 0.0},
+      {"map_source", map_world ? options.map_source : std::string("none")},
+      {"perception", perception},
       {"seed", options.seed},
       {"time_limit_s", options.time_limit_s},
       {"solved", summary.solved},
@@ -262,6 +341,9 @@ TrialSummary run_trial(const RunOptions& options) {
       {"cycle_time_s", joined.duration()},
       {"phases", phases},
   };
+  json sampled = json::object();
+  for (const auto& [name, value] : perturbation) sampled[name] = value;
+  result["perturbation"] = sampled;
   if (!joined.empty()) {
     joined.write_csv((out_dir / ".trajectory.csv.tmp").string(), joint_column_names());
     fs::rename(out_dir / ".trajectory.csv.tmp", out_dir / "trajectory.csv");

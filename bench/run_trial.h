@@ -8,6 +8,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/scene/perturbation.h"
+
 namespace backhoe {
 
 struct RunOptions {
@@ -25,6 +27,14 @@ struct RunOptions {
   /// The independent check and the constraint scores always use the exact scene.
   std::string backend = "exact";
   double map_resolution_m = 0.1;
+  /// Where the map backends' map comes from: "oracle" (voxelised from the scene) or
+  /// "perceived" (one frame of the sensor rig at the initial pose through the perception
+  /// pipeline, sensor noise from derive_seed(seed, "perception"); its OctoMap is the map, and
+  /// result.json records the perception time and the map's IoU against the ground truth).
+  std::string map_source = "oracle";
+  /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;
+  /// the sampled offsets are recorded in result.json ("perturbation").
+  PerturbationSpec perturbation;
 };
 
 struct TrialSummary {

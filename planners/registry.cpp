@@ -1,6 +1,14 @@
 #include "planners/registry.h"
 
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "planners/astar/astar_planner.h"
 #include "planners/dmp/dmp_planner.h"
@@ -8,6 +16,36 @@
 #include "planners/ompl/ompl_planner.h"
 
 namespace backhoe {
+namespace {
+
+// Misbehaving planners for the experiment runner's tests (a crash, a hang that ignores its time
+// limit, unbounded memory). Registered only when BACKHOE_TEST_PLANNERS=1, never listed to users.
+class MisbehavingPlanner final : public Planner {
+ public:
+  explicit MisbehavingPlanner(std::string kind) : kind_(std::move(kind)) {}
+  std::string name() const override { return "test-" + kind_; }
+  PlanResult solve(const PlanningProblem&) override {
+    if (kind_ == "crash") std::raise(SIGSEGV);
+    if (kind_ == "hang") {
+      for (;;) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::vector<std::unique_ptr<char[]>> hog;  // "memory": grows until allocation fails
+    for (;;) {
+      hog.emplace_back(new char[64 << 20]);
+      std::memset(hog.back().get(), 1, 64 << 20);
+    }
+  }
+
+ private:
+  std::string kind_;
+};
+
+bool test_planners_enabled() {
+  const char* env = std::getenv("BACKHOE_TEST_PLANNERS");
+  return env && std::string(env) == "1";
+}
+
+}  // namespace
 
 const std::vector<PlannerEntry>& planner_registry() {
   // To add a planner: implement backhoe::Planner in planners/<name>/, add one entry here and the
@@ -67,7 +105,15 @@ const std::vector<PlannerEntry>& planner_registry() {
        "loaded",
        [] { return std::make_unique<AstarPlanner>(true); }},
   };
-  return registry;
+  static const std::vector<PlannerEntry> with_test_planners = [] {
+    std::vector<PlannerEntry> all = registry;
+    for (const char* kind : {"crash", "hang", "memory"}) {
+      all.push_back({std::string("test-") + kind, "misbehaving planner for the runner's tests",
+                     [kind] { return std::make_unique<MisbehavingPlanner>(kind); }});
+    }
+    return all;
+  }();
+  return test_planners_enabled() ? with_test_planners : registry;
 }
 
 std::unique_ptr<Planner> make_planner(const std::string& name) {

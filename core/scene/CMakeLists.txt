@@ -1,3 +1,3 @@
 backhoe_add_library(scene
-  SOURCES scene.cpp scene_mesh.cpp voxelize.cpp
+  SOURCES scene.cpp scene_mesh.cpp voxelize.cpp perturbation.cpp
   DEPS backhoe::robot yaml-cpp)

@@ -1,0 +1,125 @@
+#pragma once
+/// @file
+/// Experiments: a YAML file (scenes/experiments/*.yaml, format in scenes/experiments/README.md)
+/// that crosses scenes x planners (with parameters) x collision settings (backend, map source,
+/// resolution) x hydraulics x seeds at one time limit, expanded into trials in a fixed order.
+/// The runner executes every trial as a child process (`backhoe-bench run ...`) with memory,
+/// CPU and wall-clock limits, so a crash or a hang is recorded and the experiment goes on.
+#include <cstdint>
+#include <iosfwd>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "core/scene/perturbation.h"
+
+namespace backhoe {
+
+/// The map a trial plans on: backend "exact" (the scene meshes; map source and resolution
+/// unused), "octree" or "fast" on an "oracle" or "perceived" map of `map_resolution_m`.
+struct CollisionSetting {
+  std::string backend = "exact";
+  std::string map_source = "oracle";
+  double map_resolution_m = 0.1;
+  /// "exact", "octree-perceived-0.1", ...: used in trial ids and OMPL experiment names.
+  std::string label() const;
+};
+
+/// One planner configuration: a registered planner name with parameter values. `label` tells
+/// two configurations of the same planner apart (defaults to the name).
+struct PlannerSetting {
+  std::string name;
+  std::string label;
+  std::vector<std::pair<std::string, std::string>> params;
+};
+
+/// Per-trial limits of the child process. 0 means "derive": wall = 2 x (phases x time limit)
+/// + 120 s with 4 phases assumed, CPU = wall + 10 s.
+struct TrialLimits {
+  double memory_mb = 4096.0;  ///< RLIMIT_AS of the child [MB]; 0 = no limit
+  double cpu_s = 0.0;         ///< RLIMIT_CPU [s]
+  double wall_s = 0.0;        ///< killed (process group, SIGKILL) after this [s]
+};
+
+struct ExperimentSpec {
+  std::string name;
+  std::string description;
+  std::string source_path;
+  std::vector<std::string> scene_files;  ///< resolved paths
+  std::string task;                      ///< empty: each scene's first task
+  std::vector<PlannerSetting> planners;
+  std::vector<CollisionSetting> collision;
+  std::vector<uint64_t> seeds;
+  double time_limit_s = 5.0;  ///< per phase
+  std::vector<bool> hydraulics = {false};
+  bool execute = true;  ///< run the Bullet execution after planning (when the build has it)
+  PerturbationSpec perturbation;
+  TrialLimits limits;
+  double resolved_wall_s() const;
+  double resolved_cpu_s() const;
+};
+
+/// Reads and validates an experiment file. Scene paths are resolved against the file's folder,
+/// then against `scenes_dir`. Planner names and parameters are checked against the registry.
+/// Throws std::invalid_argument naming the file, line and value on any problem.
+ExperimentSpec load_experiment(const std::string& path, const std::string& scenes_dir);
+
+/// The perturbation part of an experiment (and of `run --perturbation`) as JSON:
+/// {"truck": {"distribution": "gaussian", "xy_m": 0.2, "yaw_deg": 5}, "pile": {...,
+/// "height_m": 0.1}, "obstacles": {...}}. Throws std::invalid_argument naming `where`.
+PerturbationSpec perturbation_from_json(const nlohmann::json& j, const std::string& where);
+nlohmann::json perturbation_to_json(const PerturbationSpec& spec);
+
+/// One trial of an experiment.
+struct TrialSpec {
+  size_t index = 0;  ///< position in the full expansion (the same in every shard)
+  std::string id;    ///< "<scene>__<collision>__<hyd>__<planner label>__s<seed>", a folder name
+  /// The OMPL experiment it belongs to: "<scene>/<collision>/<ideal|hydraulics>" (one word, as
+  /// the .log's "Experiment NAME" line is read by its last token).
+  std::string experiment_key;
+  std::string scene_file;
+  std::string scene_stem;
+  PlannerSetting planner;
+  CollisionSetting collision;
+  bool hydraulics = false;
+  uint64_t seed = 0;
+};
+
+/// Every trial in a fixed order: scene, collision setting, hydraulics, planner, seed.
+std::vector<TrialSpec> expand_trials(const ExperimentSpec& spec);
+
+/// "K/N" -> (K, N), 1 <= K <= N; throws std::invalid_argument naming the value otherwise.
+std::pair<int, int> parse_shard(const std::string& text);
+/// Trials of shard K of N: those whose index i satisfies i % N == K - 1 (a deterministic,
+/// balanced slice that does not depend on which trials have finished).
+std::vector<TrialSpec> shard_trials(const std::vector<TrialSpec>& trials, int k, int n);
+
+struct RunnerOptions {
+  std::string out_dir;
+  int jobs = 1;
+  int shard_k = 1;
+  int shard_n = 1;
+  /// The binary that runs a trial (`<exe> run ...`); /proc/self/exe by default.
+  std::string exe = "/proc/self/exe";
+  bool progress_bar = true;  ///< drawn only when stderr is a terminal
+};
+
+/// How a finished trial ended, as the parent saw it.
+struct TrialOutcome {
+  std::string outcome;  ///< "ok", "crashed", "timeout", "out_of_memory" or "error"
+  int exit_code = 0;
+  int signal = 0;
+  double wall_s = 0.0;
+  double max_rss_mb = 0.0;
+  std::string message;  ///< the last lines of the child's stderr when it did not end "ok"
+};
+
+/// Runs the trials of the shard that have not finished yet (a trial is finished when its
+/// folder holds status.json, written last and atomically), `jobs` at a time, then rebuilds the
+/// results (OMPL .log files, results.db, summary.json) from every finished trial folder.
+/// Returns the number of trials that did not end "ok". Throws on bad options.
+int run_experiment(const ExperimentSpec& spec, const RunnerOptions& options, std::ostream& out);
+
+}  // namespace backhoe

@@ -1,0 +1,154 @@
+#include "bench/results_compare.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <optional>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace fs = std::filesystem;
+
+namespace backhoe {
+namespace {
+
+using json = nlohmann::json;
+
+json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) throw std::invalid_argument("compare: cannot read " + p.string());
+  try {
+    return json::parse(in);
+  } catch (const json::exception& e) {
+    throw std::invalid_argument("compare: " + p.string() + ": malformed JSON: " + e.what());
+  }
+}
+
+// The median real time of the first benchmark (its "median" aggregate with repetitions) [ns].
+double calibration_ns(const json& j, const std::string& file) {
+  if (!j.contains("benchmarks") || j["benchmarks"].empty()) {
+    throw std::invalid_argument("compare: " + file + ": no benchmarks in it");
+  }
+  const std::string first =
+      j["benchmarks"][0].value("run_name", j["benchmarks"][0].value("name", ""));
+  double value = NAN;
+  for (const json& b : j["benchmarks"]) {
+    if (b.value("run_name", b.value("name", "")) != first) continue;
+    const std::string agg = b.value("aggregate_name", std::string());
+    const bool use = agg == "median" || (agg.empty() && std::isnan(value));
+    if (!use) continue;
+    const std::string unit = b.value("time_unit", std::string("ns"));
+    const double scale = unit == "ms" ? 1e6 : unit == "us" ? 1e3 : unit == "s" ? 1e9 : 1.0;
+    value = b.value("real_time", NAN) * scale;
+  }
+  if (!(value > 0.0)) throw std::invalid_argument("compare: " + file + ": no usable real_time");
+  return value;
+}
+
+std::optional<double> get(const json& g, const char* key) {
+  if (!g.contains(key) || !g[key].is_number()) return std::nullopt;
+  return g[key].get<double>();
+}
+
+std::string f(std::optional<double> v, int digits) {
+  if (!v) return "-";
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(digits) << *v;
+  return os.str();
+}
+
+}  // namespace
+
+int compare_results(const CompareOptions& o, std::ostream& out) {
+  const fs::path current(o.current_dir), baseline(o.baseline_dir);
+  const json cur = read_json(current / "summary.json");
+  std::optional<double> cur_cal;
+  if (!o.calibration_file.empty()) {
+    cur_cal = calibration_ns(read_json(o.calibration_file), o.calibration_file);
+  }
+  if (o.update) {
+    fs::create_directories(baseline);
+    std::ofstream(baseline / "summary.json") << cur.dump(2) << "\n";
+    if (!o.calibration_file.empty()) {
+      fs::copy_file(o.calibration_file, baseline / "calibration.json",
+                    fs::copy_options::overwrite_existing);
+    }
+    if (fs::is_regular_file(current / "summary.md")) {
+      fs::copy_file(current / "summary.md", baseline / "summary.md",
+                    fs::copy_options::overwrite_existing);
+    }
+    out << "baseline updated in " << baseline.string() << " from " << current.string() << "\n";
+    return 0;
+  }
+  const json base = read_json(baseline / "summary.json");
+  std::optional<double> base_cal;
+  if (fs::is_regular_file(baseline / "calibration.json")) {
+    base_cal = calibration_ns(read_json(baseline / "calibration.json"),
+                              (baseline / "calibration.json").string());
+  }
+  const bool normalised = cur_cal && base_cal;
+  std::map<std::string, json> base_groups;
+  for (const json& g : base["groups"]) {
+    base_groups[g.value("experiment", "") + " " + g.value("planner", "")] = g;
+  }
+  out << "CI benchmark against " << baseline.string() << " (fail: a success rate "
+      << o.max_success_drop << " lower or mean spill " << o.max_spill_rise
+      << " higher; warn: median planning time x" << o.warn_time_ratio << ", "
+      << (normalised ? "normalised by the calibration benchmark of each run"
+                     : "NOT normalised (no calibration on one side)")
+      << ")\n\n| experiment | planner | solved (base) | path valid (base) | executed ok (base) "
+         "| spill (base) | time ratio | verdict |\n|---|---|---|---|---|---|---|---|\n";
+  if (normalised) {
+    out << "calibration: " << f(*cur_cal / 1e6, 3) << " ms now, " << f(*base_cal / 1e6, 3)
+        << " ms in the baseline\n";
+  }
+  int failures = 0, warnings = 0;
+  for (const json& g : cur["groups"]) {
+    const std::string key = g.value("experiment", "") + " " + g.value("planner", "");
+    std::string verdict = "ok";
+    std::ostringstream row;
+    row << "| " << g.value("experiment", "") << " | " << g.value("planner", "") << " | ";
+    const auto it = base_groups.find(key);
+    if (it == base_groups.end()) {
+      row << f(get(g, "solved_rate"), 2) << " (new) | " << f(get(g, "path_valid_rate"), 2) << " | "
+          << f(get(g, "execution_success_rate"), 2) << " | " << f(get(g, "mean_spill_fraction"), 3)
+          << " | - | new, not in the baseline |\n";
+      out << row.str();
+      continue;
+    }
+    const json& b = it->second;
+    for (const char* rate : {"solved_rate", "path_valid_rate", "execution_success_rate"}) {
+      const auto c = get(g, rate), bb = get(b, rate);
+      row << f(c, 2) << " (" << f(bb, 2) << ") | ";
+      if (c && bb && *bb - *c > o.max_success_drop + 1e-9) {
+        verdict = std::string("FAIL: ") + rate + " dropped";
+      }
+    }
+    const auto cs = get(g, "mean_spill_fraction"), bs = get(b, "mean_spill_fraction");
+    row << f(cs, 3) << " (" << f(bs, 3) << ") | ";
+    if (cs && bs && *cs - *bs > o.max_spill_rise + 1e-9) verdict = "FAIL: spill rose";
+    const auto ct = get(g, "median_time_s"), bt = get(b, "median_time_s");
+    std::optional<double> ratio;
+    if (ct && bt && *bt > 0.0) {
+      ratio = *ct / *bt;
+      if (normalised) ratio = *ratio * (*base_cal / *cur_cal);
+    }
+    row << (ratio ? f(ratio, 2) : std::string("-")) << " | ";
+    if (verdict == "ok" && ratio && *ratio > o.warn_time_ratio) {
+      verdict = "warn: slower";
+      ++warnings;
+    }
+    if (verdict.rfind("FAIL", 0) == 0) ++failures;
+    row << verdict << " |\n";
+    out << row.str();
+  }
+  out << "\n"
+      << (failures ? "CI benchmark FAILED: " : "CI benchmark passed: ") << failures << " failing, "
+      << warnings << " warnings\n";
+  return failures ? 1 : 0;
+}
+
+}  // namespace backhoe

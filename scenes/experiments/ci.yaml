@@ -1,0 +1,23 @@
+# The CI benchmark (.ci/run, after the tests): a few fixed seeds on the default scene, the
+# paper's planner against the main baselines; a few minutes on two cores. Compared with the
+# committed baseline in results/ci-baseline/ (see bench/ci_compare.py).
+name: ci
+description: >-
+  CI benchmark: dmp, rrtconnect, rrtconnect-constrained, astar and interpolation on
+  truck_loading, 3 seeds, exact scene.
+scenes: [truck_loading.yaml]
+planners:
+  - dmp
+  - rrtconnect
+  - rrtconnect-constrained
+  - astar
+  - interpolation
+collision:
+  - {backend: exact}
+seeds: [1, 2, 3]
+time_limit: 2
+hydraulics: [false]
+perturbation:
+  truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}
+  pile: {distribution: uniform, xy_m: 0.3, height_m: 0.1}
+limits: {memory_mb: 4096}
