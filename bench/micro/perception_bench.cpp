@@ -5,7 +5,9 @@
 // stock OcTree::insertPointCloud of the raw, unfiltered fused cloud at the same resolution; both
 // report their map IoU against the ground truth as counters.
 #include <benchmark/benchmark.h>
+#include <btBulletCollisionCommon.h>
 
+#include <cmath>
 #include <memory>
 
 #include "core/perception/map_accuracy.h"
@@ -91,6 +93,106 @@ void BM_Sim_StereoRender(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(rays), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Sim_StereoRender)->Unit(benchmark::kMillisecond);
+
+// Ray casting the stereo camera's 640 x 480 rays against the scene and the arm: Embree with
+// single rays, packets of 8 and one ray stream (arg 0, 1, 2), and Bullet's
+// btCollisionWorld::rayTest on the same triangles (BM_Sim_BulletRayTest). This benchmark is
+// the one place outside core/sim that includes Bullet, to compare it against Embree; it is
+// linked into this benchmark only.
+struct CameraRays {
+  Eigen::Vector3f origin;
+  std::vector<Eigen::Vector3f> directions;
+  float far = 0.0f;
+};
+CameraRays camera_rays(const Setup& s) {
+  const StereoSpec& spec = *s.scene.sensors.stereo;
+  const Eigen::Isometry3d X_WC = sensor_pose(s.robot, s.scene.robot.X_WB, s.q, spec.X_US);
+  CameraRays r;
+  r.origin = X_WC.translation().cast<float>();
+  r.far = static_cast<float>(4.0 * spec.max_range_m);
+  const double cx = 0.5 * (spec.width_px - 1), cy = 0.5 * (spec.height_px - 1);
+  for (int v = 0; v < spec.height_px; ++v) {
+    for (int u = 0; u < spec.width_px; ++u) {
+      const Eigen::Vector3d d_C((u - cx) / spec.focal_px, (v - cy) / spec.focal_px, 1.0);
+      r.directions.push_back((X_WC.linear() * d_C.normalized()).cast<float>());
+    }
+  }
+  return r;
+}
+std::vector<TriangleMesh> scene_and_robot(const Setup& s) {
+  std::vector<TriangleMesh> meshes = s.sim.static_meshes();
+  for (TriangleMesh& m : robot_meshes(s.robot, s.scene.robot.X_WB, s.q)) meshes.push_back(m);
+  return meshes;
+}
+
+void BM_Sim_RayCast(benchmark::State& state) {
+  const Setup& s = setup();
+  const RayCaster caster(scene_and_robot(s));
+  const CameraRays rays = camera_rays(s);
+  const auto mode = static_cast<RayBatchMode>(state.range(0));
+  std::vector<RayHit> hits;
+  size_t cast = 0, hit = 0;
+  for (auto _ : state) {
+    caster.cast_batch(rays.origin, rays.directions, 0.05f, rays.far, hits, mode);
+    cast += hits.size();
+  }
+  for (const RayHit& h : hits) hit += h.hit;
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsRate);
+  state.counters["hits"] = static_cast<double>(hit);
+}
+BENCHMARK(BM_Sim_RayCast)->Unit(benchmark::kMillisecond)->Arg(0)->Arg(1)->Arg(2);
+
+void BM_Sim_BulletRayTest(benchmark::State& state) {
+  const Setup& s = setup();
+  const std::vector<TriangleMesh> meshes = scene_and_robot(s);
+  btTriangleMesh triangles;
+  for (const TriangleMesh& m : meshes) {
+    for (const Eigen::Vector3i& t : m.triangles) {
+      auto v = [&](int i) {
+        const Eigen::Vector3d& p = m.vertices[static_cast<size_t>(t[i])];
+        return btVector3(static_cast<btScalar>(p.x()), static_cast<btScalar>(p.y()),
+                         static_cast<btScalar>(p.z()));
+      };
+      triangles.addTriangle(v(0), v(1), v(2));
+    }
+  }
+  btBvhTriangleMeshShape shape(&triangles, true);
+  btCollisionObject object;
+  object.setCollisionShape(&shape);
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher(&config);
+  btDbvtBroadphase broadphase;
+  btCollisionWorld world(&dispatcher, &broadphase, &config);
+  world.addCollisionObject(&object);
+  world.updateAabbs();
+  const CameraRays rays = camera_rays(s);
+  const RayCaster caster(meshes);
+  std::vector<RayHit> embree;
+  caster.cast_batch(rays.origin, rays.directions, 0.0f, rays.far, embree);
+  const btVector3 from(rays.origin.x(), rays.origin.y(), rays.origin.z());
+  size_t cast = 0, hit = 0, agree = 0;
+  for (auto _ : state) {
+    hit = agree = 0;
+    for (size_t i = 0; i < rays.directions.size(); ++i) {
+      const Eigen::Vector3f e = rays.origin + rays.far * rays.directions[i];
+      const btVector3 to(e.x(), e.y(), e.z());
+      btCollisionWorld::ClosestRayResultCallback cb(from, to);
+      world.rayTest(from, to, cb);
+      if (cb.hasHit()) {
+        ++hit;
+        const float d = cb.m_closestHitFraction * rays.far;
+        agree += embree[i].hit && std::abs(embree[i].distance_m - d) < 1e-3f;
+      }
+    }
+    cast += rays.directions.size();
+  }
+  state.counters["rays/s"] =
+      benchmark::Counter(static_cast<double>(cast), benchmark::Counter::kIsRate);
+  state.counters["hits"] = static_cast<double>(hit);
+  state.counters["agree_with_embree"] = static_cast<double>(agree);
+}
+BENCHMARK(BM_Sim_BulletRayTest)->Unit(benchmark::kMillisecond);
 
 void BM_Sim_BuildRayCaster(benchmark::State& state) {
   const Setup& s = setup();

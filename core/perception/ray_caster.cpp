@@ -53,6 +53,103 @@ RayCaster::RayCaster(const std::vector<TriangleMesh>& meshes) : impl_(std::make_
 
 RayCaster::~RayCaster() = default;
 
+namespace {
+
+void fill_ray(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float t_min, float t_max,
+              RTCRayHit& rh) {
+  rh.ray.org_x = o.x();
+  rh.ray.org_y = o.y();
+  rh.ray.org_z = o.z();
+  rh.ray.dir_x = d.x();
+  rh.ray.dir_y = d.y();
+  rh.ray.dir_z = d.z();
+  rh.ray.tnear = t_min;
+  rh.ray.tfar = t_max;
+  rh.ray.time = 0.0f;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
+RayHit to_hit(unsigned geom_id, float tfar, float ng_x, float ng_y, float ng_z,
+              const Eigen::Vector3f& direction, const std::vector<int>& mesh_of_geometry) {
+  RayHit out;
+  if (geom_id == RTC_INVALID_GEOMETRY_ID) return out;
+  out.hit = true;
+  out.distance_m = tfar;
+  out.mesh = mesh_of_geometry[geom_id];
+  Eigen::Vector3f n(ng_x, ng_y, ng_z);
+  const float len = n.norm();
+  if (len > 0.0f) n /= len;
+  if (n.dot(direction) > 0.0f) n = -n;
+  out.normal_W = n;
+  return out;
+}
+
+}  // namespace
+
+void RayCaster::cast_batch(const Eigen::Vector3f& origin_W,
+                           const std::vector<Eigen::Vector3f>& directions_W, float t_min,
+                           float t_max, std::vector<RayHit>& hits, RayBatchMode mode) const {
+  const size_t n = directions_W.size();
+  hits.resize(n);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  switch (mode) {
+    case RayBatchMode::kSingle:
+      for (size_t i = 0; i < n; ++i) hits[i] = cast(origin_W, directions_W[i], t_min, t_max);
+      return;
+    case RayBatchMode::kPacket8: {
+      context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      for (size_t i0 = 0; i0 < n; i0 += 8) {
+        alignas(32) RTCRayHit8 p;
+        alignas(32) int valid[8];
+        for (size_t k = 0; k < 8; ++k) {
+          const size_t i = i0 + k;
+          valid[k] = i < n ? -1 : 0;
+          const Eigen::Vector3f& d = directions_W[i < n ? i : n - 1];
+          p.ray.org_x[k] = origin_W.x();
+          p.ray.org_y[k] = origin_W.y();
+          p.ray.org_z[k] = origin_W.z();
+          p.ray.dir_x[k] = d.x();
+          p.ray.dir_y[k] = d.y();
+          p.ray.dir_z[k] = d.z();
+          p.ray.tnear[k] = t_min;
+          p.ray.tfar[k] = t_max;
+          p.ray.time[k] = 0.0f;
+          p.ray.mask[k] = 0xFFFFFFFFu;
+          p.ray.id[k] = 0;
+          p.ray.flags[k] = 0;
+          p.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+          p.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
+          p.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect8(valid, impl_->scene, &context, &p);
+        for (size_t k = 0; k < 8 && i0 + k < n; ++k) {
+          hits[i0 + k] = to_hit(p.hit.geomID[k], p.ray.tfar[k], p.hit.Ng_x[k], p.hit.Ng_y[k],
+                                p.hit.Ng_z[k], directions_W[i0 + k], impl_->mesh_of_geometry);
+        }
+      }
+      return;
+    }
+    case RayBatchMode::kStream: {
+      context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      std::vector<RTCRayHit> rays(n);
+      for (size_t i = 0; i < n; ++i) fill_ray(origin_W, directions_W[i], t_min, t_max, rays[i]);
+      rtcIntersect1M(impl_->scene, &context, rays.data(), static_cast<unsigned>(n),
+                     sizeof(RTCRayHit));
+      for (size_t i = 0; i < n; ++i) {
+        hits[i] = to_hit(rays[i].hit.geomID, rays[i].ray.tfar, rays[i].hit.Ng_x, rays[i].hit.Ng_y,
+                         rays[i].hit.Ng_z, directions_W[i], impl_->mesh_of_geometry);
+      }
+      return;
+    }
+  }
+}
+
 RayHit RayCaster::cast(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& direction_W,
                        float t_min, float t_max) const {
   RTCIntersectContext context;

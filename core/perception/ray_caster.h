@@ -19,6 +19,10 @@ struct RayHit {
   Eigen::Vector3f normal_W = Eigen::Vector3f::Zero();  ///< unit geometric normal, facing the ray
 };
 
+/// How RayCaster::cast_batch hands a batch of rays to Embree: one rtcIntersect1 per ray, packets
+/// of 8 (rtcIntersect8) or one ray stream (rtcIntersect1M, flagged coherent).
+enum class RayBatchMode { kSingle, kPacket8, kStream };
+
 /// An Embree scene built once from world-frame meshes; cast() is const and thread-safe.
 class RayCaster {
  public:
@@ -31,6 +35,12 @@ class RayCaster {
   /// First hit along origin + t * direction for t in [t_min, t_max]; `direction` must be unit.
   RayHit cast(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& direction_W, float t_min,
               float t_max) const;
+  /// Casts origin + t * directions_W[i] (unit) for t in [t_min, t_max] into hits[i] (resized),
+  /// the same hits as cast() for each ray. The sensors use kStream, the fastest here
+  /// (bench/micro/perception_bench BM_Sim_RayCast).
+  void cast_batch(const Eigen::Vector3f& origin_W, const std::vector<Eigen::Vector3f>& directions_W,
+                  float t_min, float t_max, std::vector<RayHit>& hits,
+                  RayBatchMode mode = RayBatchMode::kStream) const;
   /// Category of mesh `i` as given ("terrain", "truck", "robot", an obstacle category).
   const std::string& category(int i) const { return categories_[static_cast<size_t>(i)]; }
   int num_meshes() const { return static_cast<int>(categories_.size()); }

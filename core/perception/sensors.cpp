@@ -107,11 +107,18 @@ void render_image(const RayCaster& caster, const StereoSpec& spec, const Eigen::
   const Eigen::Matrix3d R = X_WC.linear();
   const Eigen::Vector3d sun = Eigen::Vector3d(0.3, 0.2, 1.0).normalized();
   const float far = static_cast<float>(std::max(spec.max_range_m, 1.0) * 4.0);
+  std::vector<Eigen::Vector3f> dirs(static_cast<size_t>(spec.width_px));
+  std::vector<RayHit> hits;
   for (int v = 0; v < spec.height_px; ++v) {
+    // One ray stream per image row (coherent rays: Embree's fastest path, see RayCaster).
     for (int u = 0; u < spec.width_px; ++u) {
       const Eigen::Vector3d d_C((u - cx) / spec.focal_px, (v - cy) / spec.focal_px, 1.0);
-      const Eigen::Vector3f d_W = (R * d_C.normalized()).cast<float>();
-      const RayHit hit = caster.cast(o, d_W, 0.05f, far);
+      dirs[static_cast<size_t>(u)] = (R * d_C.normalized()).cast<float>();
+    }
+    caster.cast_batch(o, dirs, 0.05f, far, hits);
+    for (int u = 0; u < spec.width_px; ++u) {
+      const Eigen::Vector3f& d_W = dirs[static_cast<size_t>(u)];
+      const RayHit& hit = hits[static_cast<size_t>(u)];
       double grey = 190.0;  // sky: flat, nothing to match
       if (hit.hit) {
         const Eigen::Vector3d p = (o + hit.distance_m * d_W).cast<double>();
@@ -193,9 +200,16 @@ LaserScan simulate_laser(const RayCaster& caster, const LaserSpec& spec,
   const Eigen::Matrix3d R = X_WS.linear();
   const auto far = static_cast<float>(spec.max_range_m);
   std::vector<float> hit_range(static_cast<size_t>(spec.steps));
+  std::vector<Eigen::Vector3f> dirs(static_cast<size_t>(spec.steps));
+  std::vector<RayHit> hits;
   for (int b = 0; b < spec.beams; ++b) {
+    // One ray stream per beam row.
     for (int s = 0; s < spec.steps; ++s) {
-      const RayHit hit = caster.cast(o, (R * scan.direction_S(b, s)).cast<float>(), 0.0f, far);
+      dirs[static_cast<size_t>(s)] = (R * scan.direction_S(b, s)).cast<float>();
+    }
+    caster.cast_batch(o, dirs, 0.0f, far, hits);
+    for (int s = 0; s < spec.steps; ++s) {
+      const RayHit& hit = hits[static_cast<size_t>(s)];
       hit_range[s] = hit.hit ? hit.distance_m : kNaN;
     }
     for (int s = 0; s < spec.steps; ++s) {

@@ -111,6 +111,43 @@ TEST(LaserSim, VeilingPointsAtDepthEdgesAreRemovedByTheShadowFilter) {
   EXPECT_GE(laser_to_cloud(scan).points_W.size() + 8 * spec.beams, valid_before);
 }
 
+// Single rays, packets of 8 and ray streams find the same first hits (the sensors use streams).
+TEST(RayCaster, BatchModesFindTheHitsOfSingleRays) {
+  Eigen::Isometry3d X_box = Eigen::Isometry3d::Identity();
+  X_box.translation() = Eigen::Vector3d(4.0, 0.5, 0.0);
+  Eigen::Isometry3d X_wall = Eigen::Isometry3d::Identity();
+  X_wall.translation() = Eigen::Vector3d(9.0, 0.0, 0.0);
+  const RayCaster caster({box_mesh(Eigen::Vector3d(1.0, 1.0, 1.0), X_box),
+                          box_mesh(Eigen::Vector3d(0.1, 6.0, 6.0), X_wall)});
+  std::vector<Eigen::Vector3f> dirs;
+  for (int i = 0; i < 203; ++i) {  // not a multiple of 8
+    const double a = -0.8 + 0.008 * i, b = 0.3 * std::sin(0.1 * i);
+    dirs.push_back(Eigen::Vector3f(static_cast<float>(std::cos(a) * std::cos(b)),
+                                   static_cast<float>(std::sin(a) * std::cos(b)),
+                                   static_cast<float>(std::sin(b))));
+  }
+  const Eigen::Vector3f o(0.0f, 0.0f, 0.1f);
+  size_t hits_box = 0, misses = 0;
+  for (RayBatchMode mode : {RayBatchMode::kSingle, RayBatchMode::kPacket8, RayBatchMode::kStream}) {
+    std::vector<RayHit> hits;
+    caster.cast_batch(o, dirs, 0.0f, 50.0f, hits, mode);
+    ASSERT_EQ(hits.size(), dirs.size());
+    for (size_t i = 0; i < dirs.size(); ++i) {
+      const RayHit single = caster.cast(o, dirs[i], 0.0f, 50.0f);
+      ASSERT_EQ(hits[i].hit, single.hit) << i;
+      EXPECT_EQ(hits[i].mesh, single.mesh) << i;
+      EXPECT_NEAR(hits[i].distance_m, single.distance_m, 1e-5f) << i;
+      EXPECT_NEAR((hits[i].normal_W - single.normal_W).norm(), 0.0f, 1e-5f) << i;
+      if (mode == RayBatchMode::kSingle) {
+        hits_box += single.mesh == 0;
+        misses += !single.hit;
+      }
+    }
+  }
+  EXPECT_GT(hits_box, 5u);
+  EXPECT_GT(misses, 5u);
+}
+
 TEST(LaserSim, RejectsNegativeRangesAndEmptyScans) {
   const RayCaster caster({});
   LaserSpec spec = line_laser(10, 1.0);
