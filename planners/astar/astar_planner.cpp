@@ -178,27 +178,48 @@ struct Chart {
 };
 
 // Everything the search asks of the world, with caches so each state and segment is checked once.
+// Lazy (Bohlin and Kavraki's lazy evaluation applied to A*, as in Cohen, Phillips and
+// Likhachev's "Planning single-arm manipulations with n-arm robots", RSS 2014): the search
+// weighs an edge by its length when its end vertex is valid (one cached state check per
+// vertex, shared by the up to 80 edges into it); only the edges of a found path are checked
+// as segments, and an invalid one is removed (infinite weight) before the search runs again.
 struct Checker {
   const PlanningProblem* problem = nullptr;
   const lattice::Graph* graph = nullptr;
   Chart chart;
   Eigen::Vector4d inv_v = Eigen::Vector4d::Ones();  // 1 / velocity limit [s/rad]
   double resolution = 0.02;
-  mutable std::unordered_map<uint64_t, double> edge_cost;
+  mutable std::unordered_map<std::size_t, bool> vertex_valid;
+  mutable std::unordered_map<uint64_t, bool> edge_valid;
 
   Eigen::Vector4d q(std::size_t v) const { return chart.to_q(graph->coordinates(v)); }
   double metric(const Eigen::Vector4d& dq) const { return dq.cwiseProduct(inv_v).norm(); }
+  static uint64_t key(std::size_t u, std::size_t v) {
+    const std::size_t a = std::min(u, v), b = std::max(u, v);
+    return (static_cast<uint64_t>(a) << 32) | static_cast<uint64_t>(b);
+  }
+  bool valid_vertex(std::size_t v) const {
+    const auto it = vertex_valid.find(v);
+    if (it != vertex_valid.end()) return it->second;
+    const bool ok = problem->world.is_valid(q(v), problem->allow);
+    vertex_valid.emplace(v, ok);
+    return ok;
+  }
+  // The segment check of an edge (cached).
+  bool valid_edge(std::size_t u, std::size_t v) const {
+    const uint64_t k = key(u, v);
+    const auto it = edge_valid.find(k);
+    if (it != edge_valid.end()) return it->second;
+    const bool ok = problem->world.is_motion_valid(q(u), q(v), resolution, problem->allow);
+    edge_valid.emplace(k, ok);
+    return ok;
+  }
   double weight(const lattice::Edge& e) const {
-    const std::size_t a = std::min(e.source, e.target), b = std::max(e.source, e.target);
-    const uint64_t key = (static_cast<uint64_t>(a) << 32) | static_cast<uint64_t>(b);
-    const auto it = edge_cost.find(key);
-    if (it != edge_cost.end()) return it->second;
-    const Eigen::Vector4d qa = q(e.source), qb = q(e.target);
-    const double w = problem->world.is_motion_valid(qa, qb, resolution, problem->allow)
-                         ? metric(qb - qa)
-                         : std::numeric_limits<double>::infinity();
-    edge_cost.emplace(key, w);
-    return w;
+    const auto it = edge_valid.find(key(e.source, e.target));
+    if ((it != edge_valid.end() && !it->second) || !valid_vertex(e.target)) {
+      return std::numeric_limits<double>::infinity();
+    }
+    return metric(q(e.target) - q(e.source));
   }
 };
 
@@ -352,42 +373,55 @@ PlanResult AstarPlanner::solve(const PlanningProblem& problem) {
 
   lattice::GrowingMap<std::size_t> predecessor;
   lattice::GrowingMap<double> cost, distance;
-  cost.fill = distance.fill = std::numeric_limits<double>::infinity();
-  lattice::GrowingMap<boost::default_color_type> color;
-  color.fill = boost::white_color;
-  put(distance, 0, 0.0);
-  put(predecessor, 0, std::size_t{0});
   const Heuristic heuristic(&checker, goal_q);
-  put(cost, 0, heuristic(0));
-  uint64_t expansions = 0;
+  uint64_t expansions = 0, searches = 0;
   const double limit = problem.limits.time_limit_s;
   const std::function<bool()> out_of_time = [&] { return elapsed() >= limit; };
   const Visitor visitor(&checker, goal_y, step, &out_of_time, &expansions);
 
   std::size_t reached = boost::graph_traits<lattice::Graph>::null_vertex();
-  try {
-    boost::astar_search_no_init(
-        graph, std::size_t{0}, heuristic, visitor, predecessor, cost, distance, WeightMap{&checker},
-        color, boost::identity_property_map(), std::less<double>(), boost::closed_plus<double>(),
-        std::numeric_limits<double>::infinity(), 0.0);
-  } catch (const Found& found) {
-    reached = found.vertex;
-  } catch (const OutOfTime&) {
-    PlanResult r = fail(PlannerStatus::kTimeout, "no path within the time limit of " + fmt(limit) +
-                                                     " s (" + std::to_string(expansions) +
-                                                     " lattice vertices expanded)");
-    r.stats.graph_states = graph.size();
-    r.stats.iterations = expansions;
-    return r;
-  }
-  if (reached == boost::graph_traits<lattice::Graph>::null_vertex()) {
-    PlanResult r = fail(PlannerStatus::kNoSolution,
-                        "the lattice component of the start holds no vertex that connects to the "
-                        "goal (" +
-                            std::to_string(graph.size()) + " vertices reached)");
-    r.stats.graph_states = graph.size();
-    r.stats.iterations = expansions;
-    return r;
+  // Search, check the found path's edges, remove the first invalid one, search again.
+  for (bool path_valid = false; !path_valid;) {
+    ++searches;
+    predecessor = {};
+    cost = {};
+    distance = {};
+    cost.fill = distance.fill = std::numeric_limits<double>::infinity();
+    lattice::GrowingMap<boost::default_color_type> color;
+    color.fill = boost::white_color;
+    put(distance, 0, 0.0);
+    put(predecessor, 0, std::size_t{0});
+    put(cost, 0, heuristic(0));
+    reached = boost::graph_traits<lattice::Graph>::null_vertex();
+    try {
+      boost::astar_search_no_init(
+          graph, std::size_t{0}, heuristic, visitor, predecessor, cost, distance,
+          WeightMap{&checker}, color, boost::identity_property_map(), std::less<double>(),
+          boost::closed_plus<double>(), std::numeric_limits<double>::infinity(), 0.0);
+    } catch (const Found& found) {
+      reached = found.vertex;
+    } catch (const OutOfTime&) {
+      PlanResult r = fail(PlannerStatus::kTimeout,
+                          "no path within the time limit of " + fmt(limit) + " s (" +
+                              std::to_string(expansions) + " lattice vertices expanded in " +
+                              std::to_string(searches) + " searches)");
+      r.stats.graph_states = graph.size();
+      r.stats.iterations = expansions;
+      return r;
+    }
+    if (reached == boost::graph_traits<lattice::Graph>::null_vertex()) {
+      PlanResult r = fail(PlannerStatus::kNoSolution,
+                          "the lattice component of the start holds no vertex that connects to "
+                          "the goal (" +
+                              std::to_string(graph.size()) + " vertices reached)");
+      r.stats.graph_states = graph.size();
+      r.stats.iterations = expansions;
+      return r;
+    }
+    path_valid = true;
+    for (std::size_t v = reached; v != 0 && path_valid; v = get(predecessor, v)) {
+      path_valid = checker.valid_edge(get(predecessor, v), v);
+    }
   }
 
   // Lattice path start -> reached, then the last segment to the exact goal.

@@ -9,8 +9,13 @@
 /// connects to its 3^4 - 1 neighbours ("full") or its 8 axis neighbours ("axis"). The cost of a
 /// move is its time-weighted Euclidean length sqrt(sum_j (dq_j / v_j)^2) (v_j the URDF velocity
 /// limit) and the heuristic is the same norm to the goal configuration: admissible and consistent,
-/// so the lattice path found is optimal. Collision checking is lazy: an edge (its end state and
-/// the segment at check_resolution) is checked only when the search first weighs it, and cached.
+/// so the lattice path found is optimal. Collision checking is lazy: the search weighs an edge by
+/// its length when its end state is valid (one cached state check per vertex, shared by the up
+/// to 80 edges into it); only the edges of a found path are checked as segments (at
+/// check_resolution, cached), and an invalid one is given infinite weight before the search
+/// runs again, so the result is the optimal lattice path among valid edges. (Checking every
+/// weighed edge as a segment cost ~80 segment checks per expansion and timed out on the
+/// carries.)
 /// The search ends at the first expanded vertex within one lattice step of the goal (in every
 /// coordinate) whose straight segment to the goal configuration is valid. An optional greedy
 /// shortcut pass then removes lattice corners.
