@@ -1,3 +1,12 @@
 backhoe_add_test(bench_test SOURCES cli_test.cpp DEPS nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_test PRIVATE BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_test backhoe-bench)
+# runner: experiments end to end through the CLI (fake planners via BACKHOE_TEST_PLANNERS=1),
+# and the scene perturbations.
+find_package(SQLite3 REQUIRED)
+backhoe_add_test(bench_experiment_test SOURCES experiment_test.cpp
+  DEPS nlohmann_json::nlohmann_json SQLite::SQLite3)
+target_compile_definitions(bench_experiment_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_experiment_test backhoe-bench)
+backhoe_add_test(bench_perturbation_test SOURCES perturbation_test.cpp DEPS backhoe::scene)
