@@ -6,8 +6,11 @@
 // deterministic sequence); counters: success rate and collision checks per solve.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <functional>
 #include <memory>
+#include <vector>
 
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
@@ -59,6 +62,8 @@ void run(benchmark::State& state, const std::string& planner_name, const std::st
   limits.time_limit_s = 10.0;
   const Eigen::Vector4d start = s.carry_start();
   uint64_t seed = 0, solved_count = 0, checks = 0;
+  std::vector<double> times_ms;
+  double worst_band_violation = 0.0;
   for (auto _ : state) {
     const PlanningProblem problem =
         s.sequencer.make_problem(s.carry_index(), world, start, limits, ++seed);
@@ -67,7 +72,25 @@ void run(benchmark::State& state, const std::string& planner_name, const std::st
     benchmark::DoNotOptimize(r.path.size());
     solved_count += solved(r.status) ? 1 : 0;
     checks += r.stats.collision_checks;
+    times_ms.push_back(1e3 * r.stats.planning_time_s);
+    // The bucket-angle band, densely along the returned path (every planner, constrained or
+    // not: the unconstrained ones are allowed to leave it).
+    if (solved(r.status) && problem.constraints.bucket_angle) {
+      const Trajectory dense = r.path.resample(0.01);
+      for (int i = 0; i < dense.size(); ++i) {
+        const Eigen::Vector4d q = dense.ys().row(i).transpose();
+        worst_band_violation = std::max(
+            worst_band_violation, problem.constraints.bucket_angle->violation(
+                                      s.robot.psi_offset() + s.robot.psi_coefficients().dot(q)));
+      }
+    }
   }
+  state.counters["max_band_violation_deg"] = worst_band_violation * 180.0 / M_PI;
+  // The median planning time (wall clock, as the planners' time limits are) of the solves.
+  std::sort(times_ms.begin(), times_ms.end());
+  const size_t n = times_ms.size();
+  state.counters["median_ms"] =
+      n == 0 ? 0.0 : (n % 2 ? times_ms[n / 2] : 0.5 * (times_ms[n / 2 - 1] + times_ms[n / 2]));
   state.counters["success"] =
       benchmark::Counter(static_cast<double>(solved_count) / static_cast<double>(seed));
   state.counters["checks"] =

@@ -114,22 +114,37 @@ class SeededSpace : public ob::RealVectorStateSpace {
   mutable int count_ = 0;
 };
 
-class PsiConstraint : public ob::Constraint {
+// The bucket-angle band as an OMPL constraint: zero inside [lo, hi] (shrunk by the projection
+// tolerance, so a state projected to within the tolerance is inside the true band), the signed
+// distance to it outside. Newton projection moves a state outside exactly onto the boundary
+// (psi is linear in q) and leaves a state inside untouched, so the projected space plans in the
+// whole band, not on one level of psi.
+class PsiBandConstraint : public ob::Constraint {
  public:
-  PsiConstraint(const Eigen::Vector4d& c, double offset, double target)
-      : ob::Constraint(4, 1), c_(c), offset_(offset), target_(target) {}
+  PsiBandConstraint(const Eigen::Vector4d& c, double offset, double lo, double hi)
+      : ob::Constraint(4, 1), c_(c), offset_(offset) {
+    const double margin = std::min(getTolerance(), 0.25 * (hi - lo));
+    lo_ = lo + margin;
+    hi_ = hi - margin;
+  }
   void function(const Eigen::Ref<const Eigen::VectorXd>& x,
                 Eigen::Ref<Eigen::VectorXd> out) const override {
-    out(0) = offset_ + c_.dot(x.head<4>()) - target_;
+    const double psi = offset_ + c_.dot(x.head<4>());
+    out(0) = psi < lo_ ? psi - lo_ : psi > hi_ ? psi - hi_ : 0.0;
   }
-  void jacobian(const Eigen::Ref<const Eigen::VectorXd>&,
+  void jacobian(const Eigen::Ref<const Eigen::VectorXd>& x,
                 Eigen::Ref<Eigen::MatrixXd> out) const override {
-    out.row(0) = c_.transpose();
+    const double psi = offset_ + c_.dot(x.head<4>());
+    if (psi < lo_ || psi > hi_) {
+      out.row(0) = c_.transpose();
+    } else {
+      out.setZero();
+    }
   }
 
  private:
   Eigen::Vector4d c_;
-  double offset_, target_;
+  double offset_, lo_ = 0.0, hi_ = 0.0;
 };
 
 // ---- Validity
@@ -247,9 +262,10 @@ class IkGoalRegion : public ob::GoalSampleableRegion {
       const Eigen::Vector4d q = all[rng_.uniformInt(0, static_cast<int>(all.size()) - 1)];
       if (!robot.within_limits(q)) continue;
       const Eigen::Vector4d y = chart_.to_y(q);
-      if (chart_.mode == Chart::Mode::kPsi) {
+      if (chart_.mode != Chart::Mode::kJoint) {
         // The wrapped IK solution may sit one turn of psi away from the band.
-        if (y(3) < psi_lo_ - 1e-9 || y(3) > psi_hi_ + 1e-9) continue;
+        const double psi = chart_.offset + chart_.c.dot(q);
+        if (psi < psi_lo_ - 1e-9 || psi > psi_hi_ + 1e-9) continue;
       }
       write_state(chart_, y, st);
       if (!si_->satisfiesBounds(st)) continue;
@@ -540,19 +556,7 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
     goal_psi = unwrap_near(problem.goal.pose.psi, ref);
     psi_goal_lo = std::max(goal_psi - problem.goal.psi_tolerance_rad, band_lo);
     psi_goal_hi = std::min(goal_psi + problem.goal.psi_tolerance_rad, band_hi);
-    if (settings_.manifold == "projected") {
-      chart.mode = Chart::Mode::kProjected;
-      // The manifold is psi = psi(start): the goal must allow that psi.
-      if (psi0 < psi_goal_lo - 1e-9 || psi0 > psi_goal_hi + 1e-9) {
-        return fail(PlannerStatus::kInvalidGoal,
-                    "goal: psi " + fmt(goal_psi) + " +- " + fmt(problem.goal.psi_tolerance_rad) +
-                        " rad does not contain the start's psi " + fmt(psi0) +
-                        " rad, the projected manifold's level");
-      }
-      psi_goal_lo = psi_goal_hi = psi0;
-    } else {
-      chart.mode = Chart::Mode::kPsi;
-    }
+    chart.mode = settings_.manifold == "projected" ? Chart::Mode::kProjected : Chart::Mode::kPsi;
     if (psi_goal_lo > psi_goal_hi + 1e-12) {
       return fail(PlannerStatus::kInvalidGoal, "goal: psi " + fmt(goal_psi) + " +- " +
                                                    fmt(problem.goal.psi_tolerance_rad) +
@@ -610,7 +614,8 @@ PlanResult OmplPlanner::solve(const PlanningProblem& problem) {
     }
     ambient->setBounds(bounds);
     if (chart.mode == Chart::Mode::kProjected) {
-      auto constraint = std::make_shared<PsiConstraint>(chart.c, chart.offset, psi0);
+      auto constraint =
+          std::make_shared<PsiBandConstraint>(chart.c, chart.offset, band_lo, band_hi);
       auto css = std::make_shared<ob::ProjectedStateSpace>(ambient, constraint);
       css->setDelta(std::max(settings_.check_resolution_rad, 0.01));
       rm->space = css;

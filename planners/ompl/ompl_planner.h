@@ -33,7 +33,10 @@
 /// space. manifold = "exact" plans in the coordinates (swing, boom, stick, psi) with psi bounded
 /// to the band and the bucket joint derived: the map to q is linear, so straight segments and
 /// every shortcut stay inside the band exactly. manifold = "projected" uses OMPL's
-/// ProjectedStateSpace with an ompl::base::Constraint psi(q) = psi(start), for generality.
+/// ProjectedStateSpace with an ompl::base::Constraint that is zero inside the band and the
+/// distance to it outside (the inequality |psi - psi_ref| <= tol as a constraint whose
+/// projection moves a state onto the band's boundary), for generality: it searches the same
+/// slab, through OMPL's projection machinery.
 ///
 /// Determinism: each solve builds its own state space whose samplers, the planner's RNG, the goal
 /// sampler and the simplifier are seeded per instance (ompl::RNG::setLocalSeed) from
