@@ -81,7 +81,7 @@ struct FailureThresholds {
 
 struct SimSettings {
   double time_step_s = 1.0 / 120.0;  ///< fixed physics and control step [s]
-  int solver_iterations = 10;        ///< sequential-impulse iterations per step
+  int solver_iterations = 6;         ///< sequential-impulse iterations per step
   /// Let resting particles sleep (Bullet's deactivation), a large saving once soil has landed.
   bool sleeping = true;
   /// After the trajectory ends the reference is held until the joints have settled
@@ -92,7 +92,8 @@ struct SimSettings {
   /// arm has settled so released particles land before they are classified [s].
   double landing_time_s = 1.0;
   double record_hz = 10.0;  ///< particle frames per second; 0: first and final frame only
-  /// Minimum clearance is measured every this many seconds of simulated time [s].
+  /// Minimum clearance (FCL distance on the true scene at the simulated joints) is measured every
+  /// this many seconds of simulated time [s]; these queries are ~1/3 of a cycle's CPU time.
   double clearance_period_s = 0.1;
   SoilSettings soil;
   ControllerSettings control;

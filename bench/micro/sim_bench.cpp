@@ -1,0 +1,241 @@
+// Simulation speed of the Bullet execution harness (issue 7), against a plain Bullet baseline
+// measured in the same run. This benchmark includes Bullet directly for the baseline only (the
+// plain world the issue describes); everything else goes through core/sim.
+//
+//   BM_PlainBulletBaseline   500 spheres of 4 cm in a moving kinematic box, 240 Hz, default
+//                            sequential-impulse solver (10 iterations), one thread
+//   BM_HarnessSoil/N         the harness world (arm, terrain, truck) with N particles sized to
+//                            fill the bucket to the default level, the arm swinging, default
+//                            settings
+//   BM_TruckLoadingCycle/A   a whole carry -> dump -> return cycle of truck_loading through
+//                            execute(), default settings (the ones the physics tests use);
+//                            A = 1 with the hydraulic model, A = 2 without clearance queries
+// Counters: real_time_factor = simulated seconds per CPU second of this (single-threaded)
+// process, us_per_particle_step = CPU microseconds per particle per step. CPU time, not wall
+// time: on a machine shared with other jobs the wall clock counts their work too.
+// Run pinned: taskset -c 1 sim_bench --benchmark_repetitions=3
+#include <benchmark/benchmark.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+#include "core/sim/execution.h"
+#include "planners/task_sequencer.h"
+
+namespace {
+
+using namespace backhoe;
+
+void BM_PlainBulletBaseline(benchmark::State& state) {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher(&config);
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world(&dispatcher, &broadphase, &solver, &config);
+  world.setGravity(btVector3(0, 0, -9.81f));
+  // A 1.2 x 1.2 x 0.8 m open box of 5 cm plates, kinematic, moved by hand every step.
+  btCompoundShape box;
+  btBoxShape floor(btVector3(0.6f, 0.6f, 0.025f)), wall_x(btVector3(0.025f, 0.6f, 0.4f)),
+      wall_y(btVector3(0.6f, 0.025f, 0.4f));
+  box.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(0, 0, 0)), &floor);
+  box.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(0.6f, 0, 0.4f)), &wall_x);
+  box.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(-0.6f, 0, 0.4f)), &wall_x);
+  box.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(0, 0.6f, 0.4f)), &wall_y);
+  box.addChildShape(btTransform(btQuaternion::getIdentity(), btVector3(0, -0.6f, 0.4f)), &wall_y);
+  btRigidBody container(btRigidBody::btRigidBodyConstructionInfo(0, nullptr, &box));
+  container.setCollisionFlags(container.getCollisionFlags() |
+                              btCollisionObject::CF_KINEMATIC_OBJECT);
+  container.setActivationState(DISABLE_DEACTIVATION);
+  world.addRigidBody(&container);
+  btSphereShape sphere(0.04f);
+  btVector3 inertia;
+  sphere.calculateLocalInertia(0.1f, inertia);
+  std::vector<std::unique_ptr<btRigidBody>> spheres;
+  for (int i = 0; i < 500; ++i) {
+    btRigidBody::btRigidBodyConstructionInfo info(0.1f, nullptr, &sphere, inertia);
+    info.m_startWorldTransform.setIdentity();
+    info.m_startWorldTransform.setOrigin(btVector3(
+        -0.5f + 0.1f * (i % 10), -0.5f + 0.1f * ((i / 10) % 10), 0.1f + 0.1f * (i / 100)));
+    spheres.push_back(std::make_unique<btRigidBody>(info));
+    world.addRigidBody(spheres.back().get());
+  }
+  const btScalar dt = 1.0f / 240.0f;
+  double t = 0.0;
+  const auto step = [&] {
+    t += dt;
+    // Swings the box 0.3 m to and fro at 0.5 Hz.
+    btTransform X = btTransform::getIdentity();
+    X.setOrigin(btVector3(static_cast<btScalar>(0.3 * std::sin(M_PI * t)), 0, 0));
+    container.getMotionState() ? container.getMotionState()->setWorldTransform(X)
+                               : container.setWorldTransform(X);
+    world.stepSimulation(dt, 0);
+  };
+  for (int k = 0; k < 240; ++k) step();  // settle, not timed
+  int64_t steps = 0;
+  for (auto _ : state) {
+    for (int k = 0; k < 240; ++k) step();
+    steps += 240;
+  }
+  const double simulated = steps * static_cast<double>(dt);
+  state.counters["simulated_s"] = simulated;
+  state.counters["real_time_factor"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
+  state.counters["us_per_particle_step"] =
+      benchmark::Counter(1e-6 * static_cast<double>(steps) * 500,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_PlainBulletBaseline)->Unit(benchmark::kMillisecond);
+
+const Backhoe& robot() {
+  static const Backhoe r =
+      Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
+  return r;
+}
+const Scene& scene() {
+  static const Scene s = load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
+  return s;
+}
+
+void BM_HarnessSoil(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  SimSettings settings;
+  if (n > 0) {
+    // The radius that makes n spheres the default fill at the default packing.
+    const double v = settings.soil.packing_fraction * settings.soil.fill_level *
+                     bucket_struck_volume(robot()) / n;
+    settings.soil.particle_radius_m = std::cbrt(v * 3.0 / (4.0 * M_PI));
+  }
+  const Eigen::Vector4d q0(0.0, 0.5236, 1.5708, 0.5236);
+  SimWorld world(robot(), scene(), settings, q0);
+  if (n > 0) world.fill_bucket(1, n);
+  JointController pid(robot(), scene().robot.X_WB, settings, world.effort_limits(), 700.0);
+  const double dt = settings.time_step_s;
+  double t = 0.0;
+  const auto step = [&] {
+    t += dt;
+    Eigen::Vector4d q_ref = q0, qd_ref = Eigen::Vector4d::Zero();
+    q_ref(0) = 0.5 * std::sin(0.5 * t);  // swing +-0.5 rad, peak 0.25 rad/s
+    qd_ref(0) = 0.25 * std::cos(0.5 * t);
+    world.step(pid.update(q_ref, qd_ref, world.q(), world.qd(), dt));
+  };
+  for (int k = 0; k < static_cast<int>(1.0 / dt); ++k) step();  // settle, not timed
+  int64_t steps = 0;
+  const int per_iteration = static_cast<int>(std::lround(1.0 / dt));
+  for (auto _ : state) {
+    for (int k = 0; k < per_iteration; ++k) step();
+    steps += per_iteration;
+  }
+  const double simulated = steps * dt;
+  state.counters["particles"] = world.particle_count();
+  state.counters["real_time_factor"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
+  if (n > 0) {
+    state.counters["us_per_particle_step"] =
+        benchmark::Counter(1e-6 * steps * world.particle_count(),
+                           benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  }
+}
+BENCHMARK(BM_HarnessSoil)->Arg(0)->Arg(250)->Arg(500)->Arg(1000)->Unit(benchmark::kMillisecond);
+
+// The carry -> dump -> return cycle of truck_loading: IK of each phase's via points and goal,
+// minimum-jerk segments at 60% of the joint rate limits, phases with the scene's bands.
+struct Cycle {
+  Trajectory trajectory;
+  std::vector<ExecutionPhase> phases;
+};
+
+Cycle truck_loading_cycle() {
+  const TaskSequencer sequencer(scene(), robot(), "truck_loading");
+  Cycle cycle;
+  Eigen::Vector4d q;
+  bool have_start = false;
+  std::vector<double> ts;
+  std::vector<Eigen::Vector4d> qs;
+  double t = 0.0;
+  for (const PhasePlan& phase : sequencer.phases()) {
+    std::vector<TaskPose> targets = phase.via_B;
+    targets.push_back(phase.goal_B);
+    if (phase.spec.kind == PhaseKind::kDig) {
+      // The cycle starts where the dig ends: curled and loaded.
+      q = robot().inverse_kinematics(phase.goal_B, scene().robot.initial_q).q;
+      have_start = true;
+      ts.push_back(0.0);
+      qs.push_back(q);
+      continue;
+    }
+    if (!have_start) continue;
+    ExecutionPhase p;
+    p.name = phase.spec.name;
+    p.kind = phase.spec.kind;
+    p.loaded = phase.spec.loaded;
+    p.t_start_s = t;
+    if (phase.constraints.bucket_angle) {
+      p.band_psi_ref_tol_rad = std::make_pair(phase.constraints.bucket_angle->psi_ref_rad,
+                                              phase.constraints.bucket_angle->tolerance_rad);
+    }
+    for (const TaskPose& target : targets) {
+      const Eigen::Vector4d q1 = robot().inverse_kinematics(target, q).q;
+      double duration = 0.5;
+      for (int j = 0; j < 4; ++j) {
+        // Minimum jerk peaks at 1.875 x the mean rate.
+        duration = std::max(
+            duration, 1.875 * std::abs(q1(j) - q(j)) / (0.6 * robot().limits()[j].velocity_rad_s));
+      }
+      const int n = static_cast<int>(std::ceil(duration * 50));
+      for (int i = 1; i <= n; ++i) {
+        Eigen::VectorXd y, yd, ydd;
+        minimum_jerk(q, q1, duration, duration * i / n, &y, &yd, &ydd);
+        ts.push_back(t + duration * i / n);
+        qs.push_back(y);
+      }
+      t += duration;
+      q = q1;
+    }
+    p.t_end_s = t;
+    cycle.phases.push_back(p);
+  }
+  Eigen::VectorXd T(ts.size());
+  Eigen::MatrixXd Q(ts.size(), 4);
+  for (size_t i = 0; i < ts.size(); ++i) {
+    T(i) = ts[i];
+    Q.row(i) = qs[i].transpose();
+  }
+  cycle.trajectory = Trajectory::from_positions(T, Q);
+  return cycle;
+}
+
+void BM_TruckLoadingCycle(benchmark::State& state) {
+  const Cycle cycle = truck_loading_cycle();
+  SimSettings settings;
+  settings.hydraulics.enabled = state.range(0) == 1;
+  if (state.range(0) == 2) settings.clearance_period_s = 1e9;  // cost of the clearance queries
+  double simulated = 0.0;
+  ExecutionReport last;
+  for (auto _ : state) {
+    const ExecutionResult r =
+        execute(robot(), scene(), cycle.trajectory, cycle.phases, settings, 1);
+    simulated += r.report.simulated_time_s;
+    last = r.report;
+  }
+  state.counters["cycle_s"] = cycle.trajectory.duration();
+  state.counters["particles"] = last.particle_count;
+  state.counters["spill"] = last.spill_fraction;
+  state.counters["delivered"] = last.delivered_fraction;
+  state.counters["tracking_max_rad"] = last.tracking_max_rad;
+  state.counters["contacts"] = static_cast<double>(last.contacts.size());
+  state.counters["real_time_factor"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TruckLoadingCycle)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+
+    ->Iterations(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
