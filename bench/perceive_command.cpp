@@ -85,7 +85,19 @@ int run_perceive(const PerceiveOptions& o, std::ostream& out) {
                                  {"map_points", total_points(last.filtered)},
                                  {"shadow_removed", last.shadow_removed},
                                  {"self_removed", last.self_removed},
+                                 {"free_rays", last.inserted.free_rays},
+                                 {"free_voxels", last.inserted.free_voxels},
+                                 {"coarse_free_cells", last.inserted.coarse_free_cells},
+                                 {"occupied_voxels", last.inserted.occupied_voxels},
                                  {"warnings", last.warnings}});
+    for (const SensorReport& r : last.sensors) {
+      summary["frames"].back()["sensors"].push_back({{"sensor", r.sensor},
+                                                     {"cells", r.cells},
+                                                     {"returns", r.returns},
+                                                     {"dropped", r.dropped},
+                                                     {"shadow_removed", r.shadow_removed},
+                                                     {"points", r.points}});
+    }
     text << "frame " << f << ": swing " << q[0] * 180.0 / M_PI << " deg, simulation " << sim_s * 1e3
          << " ms, perception " << t.total_s * 1e3 << " ms (shadow " << t.shadow_s * 1e3
          << ", stereo " << t.stereo_match_s * 1e3 << ", reproject " << t.reproject_s * 1e3
@@ -108,6 +120,7 @@ int run_perceive(const PerceiveOptions& o, std::ostream& out) {
   summary["accuracy"] = {{"all", stats_json(acc.all)},
                          {"near", stats_json(acc.near)},
                          {"far", stats_json(acc.far)},
+                         {"observed", stats_json(acc.observed)},
                          {"robot_leak_voxels", acc.robot_leak_voxels},
                          {"bt_bytes", acc.bt_bytes}};
   text << "map vs ground truth (" << truth.size() << " voxels, terrain skirt excluded): IoU "
@@ -116,8 +129,10 @@ int run_perceive(const PerceiveOptions& o, std::ostream& out) {
        << "\n  near field (stereo, <= " << near_radius << " m): IoU " << acc.near.iou()
        << ", precision " << acc.near.precision() << ", recall " << acc.near.recall()
        << "\n  far field (lasers): IoU " << acc.far.iou() << ", precision " << acc.far.precision()
-       << ", recall " << acc.far.recall() << "\n  robot voxels leaked: " << acc.robot_leak_voxels
-       << ", map.bt " << acc.bt_bytes << " bytes\n";
+       << ", recall " << acc.far.recall() << "\n  where the sensors looked (truth voxels the map "
+       << "knows): IoU " << acc.observed.iou() << ", recall " << acc.observed.recall()
+       << "\n  robot voxels leaked: " << acc.robot_leak_voxels << ", map.bt " << acc.bt_bytes
+       << " bytes\n";
 
   const SceneSemantics sem = extract_semantics(last.filtered, scene);
   nlohmann::json js;
