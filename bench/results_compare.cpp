@@ -5,8 +5,8 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -99,12 +99,13 @@ int compare_results(const CompareOptions& o, std::ostream& out) {
       << " higher; warn: median planning time x" << o.warn_time_ratio << ", "
       << (normalised ? "normalised by the calibration benchmark of each run"
                      : "NOT normalised (no calibration on one side)")
-      << ")\n\n| experiment | planner | solved (base) | path valid (base) | executed ok (base) "
-         "| spill (base) | time ratio | verdict |\n|---|---|---|---|---|---|---|---|\n";
+      << ")\n";
   if (normalised) {
     out << "calibration: " << f(*cur_cal / 1e6, 3) << " ms now, " << f(*base_cal / 1e6, 3)
         << " ms in the baseline\n";
   }
+  out << "\n| experiment | planner | solved (base) | path valid (base) | executed ok (base) "
+         "| spill (base) | time ratio | verdict |\n|---|---|---|---|---|---|---|---|\n";
   int failures = 0, warnings = 0;
   for (const json& g : cur["groups"]) {
     const std::string key = g.value("experiment", "") + " " + g.value("planner", "");

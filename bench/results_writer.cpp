@@ -578,10 +578,12 @@ std::map<std::string, RunValue> run_properties(const TrialRecord& record) {
   }
   const int fm = failure.empty() ? -1 : enum_index(failure_mode_enum_values(), failure);
   set("failure mode", "ENUM", fm >= 0 ? std::optional<double>(fm) : std::nullopt);
+  // NULL when the trial was not executed in Bullet (no plan, or the build or the experiment
+  // without the harness); the summary counts it as not ok only in groups that were executed.
   set("execution success", "BOOLEAN",
       ex.is_object() && ex.contains("failure_mode")
           ? std::optional<double>(failure == "none" ? 1.0 : 0.0)
-          : (solved ? std::nullopt : std::optional<double>(0.0)));
+          : std::nullopt);
   if (have) {
     const json sampled = r.value("perturbation", json::object());
     for (const auto& [k, v] : sampled.items()) {

@@ -15,7 +15,7 @@ planners:
 collision:
   - {backend: exact}
 seeds: [1, 2, 3]
-time_limit: 2
+time_limit: 10         # per phase [s]; DMP rollouts and A* need seconds on a loaded 2-core machine
 hydraulics: [false]
 perturbation:
   truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}

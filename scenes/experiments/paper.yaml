@@ -27,7 +27,7 @@ collision:
   - {backend: exact}
   - {backend: octree, map: perceived, resolution: 0.1}
 seeds: {first: 1, count: 20}
-time_limit: 5          # per phase [s]
+time_limit: 10         # per phase [s]
 hydraulics: [false]
 perturbation:
   truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}
