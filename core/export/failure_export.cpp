@@ -981,7 +981,6 @@ FailureExportResult export_failure(const std::string& trial_dir,
     }
 
     json manifest;
-    manifest["trial_dir"] = fs::absolute(trial).lexically_normal().string();
     manifest["scene"] = {{"name", scene.name}, {"file", scene.source_path}};
     manifest["planner"] = result.value("planner", json::object()).value("name", "");
     manifest["seed"] = seed;
