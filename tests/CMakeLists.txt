@@ -14,8 +14,12 @@ function(backhoe_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# libFuzzer harnesses in tests/fuzz (clang; the `fuzz` preset). Off: only the fuzz targets and the
+# replay of their regression inputs build, as part of the default suite.
+option(BACKHOE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
+
 # One folder per area, mirroring the source tree; each registers its own test binaries.
-foreach(area robot scene control collision constraints perception planners sim export bench)
+foreach(area robot scene control collision constraints perception planners sim export bench fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

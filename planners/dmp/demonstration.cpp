@@ -62,8 +62,11 @@ Demonstration read_joint_log(const std::string& path) {
     if (t.empty()) continue;
     if (t[0] == '#') {
       const auto colon = t.find(':');
-      if (colon != std::string::npos) {
-        demo.meta[trim(t.substr(1, colon - 1))] = trim(t.substr(colon + 1));
+      // The banner write_joint_log puts first names the format; it is not a meta entry (kept as
+      // one, a read -> write -> read round trip would not give back the same meta).
+      const std::string key = colon == std::string::npos ? "" : trim(t.substr(1, colon - 1));
+      if (colon != std::string::npos && key != "backhoe-bench joint log (format 1)") {
+        demo.meta[key] = trim(t.substr(colon + 1));
       }
       continue;
     }
@@ -141,7 +144,8 @@ void write_joint_log(const std::string& path, const Demonstration& demo) {
   if (!out) throw DemonstrationError(path + ": cannot write");
   out << "# backhoe-bench joint log (format 1): time [s], joint angles [rad]\n";
   for (const auto& [k, v] : demo.meta) out << "# " << k << ": " << v << "\n";
-  out << "t,swing,boom,stick,bucket\n" << std::setprecision(10);
+  // 17 significant digits: a log read back gives the same doubles (read_joint_log round trip).
+  out << "t,swing,boom,stick,bucket\n" << std::setprecision(17);
   for (int i = 0; i < demo.joints.size(); ++i) {
     out << demo.joints.ts()(i);
     for (int j = 0; j < kNumJoints; ++j) out << "," << demo.joints.ys()(i, j);
