@@ -6,8 +6,6 @@ target_link_libraries(backhoe_bench_runner PRIVATE nlohmann_json::nlohmann_json 
 target_compile_definitions(backhoe_bench_runner PRIVATE BACKHOE_VERSION="${PROJECT_VERSION}")
 # Failed trials export their meshes and 3D viewer (core/export, issue 9).
 target_link_libraries(backhoe_bench_runner PRIVATE backhoe::export)
-# Failed trials export their meshes and 3D viewer (core/export, issue 9).
-target_link_libraries(backhoe_bench_runner PRIVATE backhoe::export)
 
 # Experiments (child process per trial), OMPL .log / SQLite / JSON results, reports.
 find_package(SQLite3 REQUIRED)

@@ -180,14 +180,6 @@ int main(int argc, char** argv) {
                   "Exports per slots folder")
       ->check(CLI::NonNegativeNumber);
 
-  run->add_flag("!--no-export-failures", run_options.export_failures,
-                "Do not export a failed trial's meshes and viewer into OUT/failure/");
-  run->add_option("--failure-export-slots", run_options.failure_export_slots,
-                  "Folder of export slots shared by an experiment's trials (bounds the exports)");
-  run->add_option("--max-failure-exports", run_options.max_failure_exports,
-                  "Exports per slots folder")
-      ->check(CLI::NonNegativeNumber);
-
   DemoGenerateOptions demo_options;
   auto* demo = app.add_subcommand("demo", "Demonstrations for the DMP skills");
   demo->require_subcommand(1);

@@ -18,7 +18,6 @@
 #include "core/collision/voxel_map.h"
 #include "core/constraints/constraint_set.h"
 #include "core/export/failure_export.h"
-#include "core/export/failure_export.h"
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
 #include "core/perception/sensors.h"
@@ -364,16 +363,6 @@ TrialSummary run_trial(const RunOptions& options) {
   summary.result_file = (out_dir / "result.json").string();
   write_atomically(out_dir / "result.json", result.dump(2) + "\n");
   summary.text = report.str() + "\nresult: " + summary.result_file + "\n";
-  if (options.export_failures && classify_trial(out_dir.string()).failed &&
-      (options.failure_export_slots.empty() ||
-       acquire_export_slot(options.failure_export_slots, options.max_failure_exports))) {
-    try {  // the trial's results stand whether or not its meshes can be written
-      const FailureExportResult exported = export_failure(out_dir.string(), {}, &scene);
-      summary.text += "failure exported: " + exported.out_dir + "/viewer.html\n";
-    } catch (const std::exception& e) {
-      spdlog::warn("failure export of {} failed: {}", out_dir.string(), e.what());
-    }
-  }
   if (options.export_failures && classify_trial(out_dir.string()).failed &&
       (options.failure_export_slots.empty() ||
        acquire_export_slot(options.failure_export_slots, options.max_failure_exports))) {

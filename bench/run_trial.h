@@ -34,13 +34,6 @@ struct RunOptions {
   bool export_failures = true;
   std::string failure_export_slots;
   int max_failure_exports = 10;
-  /// Export a failed trial (no plan, timeout, collision, tilt, spill; core/export) into
-  /// <out_dir>/failure/: meshes, manifest.json and viewer.html. `failure_export_slots` bounds the
-  /// exports of an experiment whose trials run as separate processes (acquire_export_slot in
-  /// core/export/failure_export.h): at most `max_failure_exports` per folder; empty: no bound.
-  bool export_failures = true;
-  std::string failure_export_slots;
-  int max_failure_exports = 10;
   /// Where the map backends' map comes from: "oracle" (voxelised from the scene) or
   /// "perceived" (one frame of the sensor rig at the initial pose through the perception
   /// pipeline, sensor noise from derive_seed(seed, "perception"); its OctoMap is the map, and
