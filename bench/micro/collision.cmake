@@ -4,3 +4,6 @@
 backhoe_add_benchmark(collision_bench SOURCES collision_bench.cpp DEPS backhoe::collision)
 backhoe_add_benchmark(collision_crosscheck SOURCES collision_crosscheck.cpp
                       DEPS backhoe::collision)
+# The octree backend on a perceived map against the exact scene where the map is right.
+backhoe_add_benchmark(collision_perceived_crosscheck SOURCES collision_perceived_crosscheck.cpp
+                      DEPS backhoe::collision backhoe::perception)
