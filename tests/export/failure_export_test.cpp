@@ -65,6 +65,7 @@ class FailureExport : public ::testing::Test {
     run.planner = "interpolation";
     run.seed = 3;
     run.out_dir = trial_->string();
+    run.export_failures = false;  // exported below, with the harness's files added
     run_trial(run);
     // What the execution harness adds: the executed trajectory (the plan, lagging), the
     // particles' frames and an execution report with contacts and a spill.

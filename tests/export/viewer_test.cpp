@@ -85,13 +85,16 @@ TEST(Viewer, OpensOfflineInChromiumWithAPictureAndItsLayers) {
   fs::remove_all(root);
   const fs::path trial = root / "trial";
   RunOptions run_options;
-  run_options.scene_file = std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml";
+  // The interpolation planner's straight carry on the cluttered site hits the pole: "no plan".
+  run_options.scene_file = std::string(BACKHOE_SCENES_DIR) + "/cluttered_site.yaml";
   run_options.planner = "interpolation";
-  run_options.seed = 5;
+  run_options.seed = 1;
   run_options.out_dir = trial.string();
+  run_options.export_failures = false;  // exported below, with its result at hand
   run_trial(run_options);
   const FailureExportResult exported = export_failure(trial.string());
   ASSERT_TRUE(exported.exported);
+  ASSERT_TRUE(exported.verdict.failed) << exported.verdict.reason;
   ASSERT_TRUE(exported.warnings.empty()) << exported.warnings.front();
   const fs::path page = trial / "failure" / "viewer.html";
   ASSERT_TRUE(fs::exists(page));
@@ -107,8 +110,7 @@ TEST(Viewer, OpensOfflineInChromiumWithAPictureAndItsLayers) {
   for (const ColoredMesh& layer : exported.layers) {
     EXPECT_THAT(dom.text, HasSubstr("data-layer=\"" + layer.name + "\"")) << layer.name;
   }
-  EXPECT_THAT(dom.text, HasSubstr(exported.verdict.failed ? exported.verdict.modes.front()
-                                                          : std::string("no failure")));
+  EXPECT_THAT(dom.text, HasSubstr(exported.verdict.modes.front()));  // the caption
 
   // The screenshot: the canvas (right of the 260 px layer list, below the caption) shows the
   // scene, not the flat background.
