@@ -18,7 +18,8 @@ PACKAGES=(
   libboost-graph-dev               # A* on the joint lattice
   libbullet-dev                    # execution harness: btMultiBody arm, particle soil
   libsqlite3-dev sqlite3           # results database in OMPL's benchmark schema
-  libassimp-dev assimp-utils       # tests: exported meshes load in a real importer
+  libassimp-dev assimp-utils       # failure meshes (glTF export); tests load them in a real importer
+  libpng-dev                       # tests: reading the viewer screenshot
   python3-matplotlib               # report plots, run by /usr/bin/python3
   chromium                         # tests: the report's 3D viewer in headless Chromium
   clang libclang-rt-14-dev         # libFuzzer harnesses (tests/fuzz) and the sanitizer build
