@@ -4,6 +4,10 @@ backhoe_add_library(bench_runner
   DEPS backhoe::planners backhoe::collision backhoe::scene backhoe::robot backhoe::perception)
 target_link_libraries(backhoe_bench_runner PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_definitions(backhoe_bench_runner PRIVATE BACKHOE_VERSION="${PROJECT_VERSION}")
+# The Bullet execution harness: `execute` and the execution of solved trials in `run` (issue 7).
+target_sources(backhoe_bench_runner PRIVATE execute_command.cpp)
+target_link_libraries(backhoe_bench_runner PUBLIC backhoe::sim backhoe::constraints
+                      nlohmann_json::nlohmann_json)
 # Failed trials export their meshes and 3D viewer (core/export, issue 9).
 target_link_libraries(backhoe_bench_runner PRIVATE backhoe::export)
 

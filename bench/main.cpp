@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bench/demo_command.h"
+#include "bench/execute_command.h"
 #include "bench/experiment.h"
 #include "bench/export_command.h"
 #include "bench/perceive_command.h"
@@ -164,6 +165,10 @@ int main(int argc, char** argv) {
                   "voxelised from the scene); paths are always checked on the exact scene");
   run->add_option("--map-resolution", run_options.map_resolution_m,
                   "Voxel size of the map backends [m]");
+  run->add_flag("!--no-execute", run_options.execute,
+                "Do not execute the joined trajectory in the Bullet harness");
+  run->add_flag("--hydraulics", run_options.hydraulics,
+                "Execute with the hydraulic actuator model");
   run->add_option("--map-source", run_options.map_source,
                   "Map of the map backends: oracle (voxelised scene) or perceived (the sensor "
                   "rig and perception pipeline at the initial pose)");
@@ -243,6 +248,24 @@ int main(int argc, char** argv) {
   compare->add_flag("--update", compare_options.update,
                     "Write the current results and calibration as the new baseline");
 
+  ExecuteOptions execute_options;
+  auto* execute_cmd = app.add_subcommand(
+      "execute", "Execute a trajectory in the Bullet harness; write execution.json, executed.csv "
+                 "and particles.csv");
+  execute_cmd->add_option("--scene", execute_options.scene_file, "Scene YAML file")->required();
+  execute_cmd->add_option("--trajectory", execute_options.trajectory_file,
+                          "Trajectory CSV (trajectory.csv of `run`, joint or task space)")
+      ->required();
+  execute_cmd->add_option("--phases", execute_options.phases_file,
+                          "result.json of `run`: phase kinds, loaded flags, bands and time spans");
+  execute_cmd->add_option("--out", execute_options.out_dir, "Output folder (created if missing)")
+      ->required();
+  execute_cmd->add_flag("--hydraulics", execute_options.hydraulics,
+                        "Hydraulic actuator model (flow-limited rates, first-order lag)");
+  execute_cmd->add_option("--seed", execute_options.seed, "Seed of the soil particle placement");
+  execute_cmd->add_option("--record-hz", execute_options.record_hz,
+                          "Particle frames per second in particles.csv (0: first and last)");
+
   // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
   // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
 
@@ -262,6 +285,7 @@ int main(int argc, char** argv) {
     if (planners->parsed()) return cmd_planners();
     if (demo_generate->parsed()) return cmd_demo_generate(demo_options, scenes_dir);
     if (perceive->parsed()) return run_perceive(perceive_options, std::cout);
+    if (execute_cmd->parsed()) return run_execute(execute_options, std::cout);
     if (export_cmd->parsed()) return run_export(export_options, std::cout);
     if (experiment->parsed()) {
       const ExperimentSpec spec = load_experiment(experiment_file, default_scenes_dir());

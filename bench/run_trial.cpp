@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "bench/execute_command.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/octree_world.h"
@@ -349,6 +350,21 @@ TrialSummary run_trial(const RunOptions& options) {
     joined.write_csv((out_dir / ".trajectory.csv.tmp").string(), joint_column_names());
     fs::rename(out_dir / ".trajectory.csv.tmp", out_dir / "trajectory.csv");
     result["trajectory_file"] = "trajectory.csv";
+  }
+  if (options.execute && summary.solved && !joined.empty()) {
+    // The joined trajectory in the Bullet harness against the true scene (core/sim).
+    SimSettings sim;
+    sim.hydraulics.enabled = options.hydraulics;
+    const ExecutionResult executed =
+        execute(robot, scene, joined, execution_phases(scene, phases, "run"), sim, options.seed);
+    write_execution_files(out_dir, executed);
+    result["execution"] = execution_json(executed.report, sim, options.seed);
+    result["execution"]["wall_time_s"] = executed.wall_time_s;
+    result["executed_file"] = "executed.csv";
+    result["particles_file"] = "particles.csv";
+    table << "\n" << execution_summary_line(executed.report) << "\n";
+    spdlog::info("{} ({:.1f} s wall)", execution_summary_line(executed.report),
+                 executed.wall_time_s);
   }
   std::ostringstream report;
   report << "# " << scene.name << " / " << sequencer.task_name() << " with " << planner->name()

@@ -27,6 +27,10 @@ struct RunOptions {
   /// The independent check and the constraint scores always use the exact scene.
   std::string backend = "exact";
   double map_resolution_m = 0.1;
+  /// Execute the joined trajectory in the Bullet harness when every phase solved (core/sim):
+  /// result.json gets "execution", the folder executed.csv and particles.csv.
+  bool execute = true;
+  bool hydraulics = false;  ///< with the hydraulic actuator model
   /// Export a failed trial (no plan, timeout, collision, tilt, spill; core/export) into
   /// <out_dir>/failure/: meshes, manifest.json and viewer.html. `failure_export_slots` bounds the
   /// exports of an experiment whose trials run as separate processes (acquire_export_slot in

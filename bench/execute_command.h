@@ -1,0 +1,50 @@
+#pragma once
+/// @file
+/// `backhoe-bench execute --scene FILE --trajectory FILE [--phases result.json] --out DIR`:
+/// validates a trajectory, executes it in the Bullet harness (core/sim) and writes
+/// DIR/execution.json, DIR/executed.csv and DIR/particles.csv, each atomically. The helpers
+/// here are shared with `run`, which executes the joined trajectory of a solved trial.
+#include <cstdint>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "core/robot/backhoe.h"
+#include "core/scene/scene.h"
+#include "core/sim/execution.h"
+
+namespace backhoe {
+
+struct ExecuteOptions {
+  std::string scene_file;
+  std::string trajectory_file;  ///< trajectory.csv (joint or task space, by its header)
+  std::string phases_file;      ///< optional: a `run` result.json giving the phases
+  std::string out_dir;
+  bool hydraulics = false;
+  uint64_t seed = 1;
+  double record_hz = 10.0;
+};
+
+/// Runs the command and prints a summary to `out`. Bad input (scene, trajectory, phases file,
+/// options) throws with a message naming the file, row and value; nothing is written then.
+int run_execute(const ExecuteOptions& options, std::ostream& out);
+
+/// The execution phases of `task` (the scene's first task when empty) from the phase records
+/// of a result.json ("name", "kind", "loaded", "constraints", "duration_s"), laid end to end from
+/// t = 0; bands from the scene's constraints, bucket-terrain contact allowed while digging.
+/// Throws std::invalid_argument naming `source` and the record for a malformed record.
+std::vector<ExecutionPhase> execution_phases(const Scene& scene, const nlohmann::json& records,
+                                             const std::string& source);
+
+/// Every ExecutionReport field under snake_case keys with units (the runner reads these).
+nlohmann::json execution_json(const ExecutionReport& report, const SimSettings& settings,
+                              uint64_t seed);
+/// executed.csv (Trajectory::write_csv format) and particles.csv (t,id,x,y,z,state) in `dir`,
+/// each through a temporary file and a rename.
+void write_execution_files(const std::filesystem::path& dir, const ExecutionResult& result);
+/// One line for report.md.
+std::string execution_summary_line(const ExecutionReport& report);
+
+}  // namespace backhoe
