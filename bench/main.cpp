@@ -10,8 +10,11 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <charconv>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <new>
 #include <string>
@@ -141,7 +144,7 @@ int main(int argc, char** argv) {
   scenes->add_option("--dir", scenes_dir, "Folder of scene files")->check(CLI::ExistingDirectory);
 
   auto* scene = app.add_subcommand("scene", "Scene tools");
-  scene->require_subcommand(1);
+  scene->require_subcommand(0, 1);  // as app: a misspelt subcommand is named, not "required"
   std::string check_file;
   auto* check = scene->add_subcommand("check", "Validate a scene file, its robot and its goals");
   check->add_option("FILE", check_file, "Scene YAML file")->required();
@@ -187,7 +190,7 @@ int main(int argc, char** argv) {
 
   DemoGenerateOptions demo_options;
   auto* demo = app.add_subcommand("demo", "Demonstrations for the DMP skills");
-  demo->require_subcommand(1);
+  demo->require_subcommand(0, 1);
   auto* demo_generate = add_demo_generate_command(demo, &demo_options);
 
   PerceiveOptions perceive_options;
@@ -269,6 +272,25 @@ int main(int argc, char** argv) {
   // Commands of later subsystems (perceive, demo, execute, report, ...) are added above this
   // line, each as a subcommand with its options and a handler in its own bench/<name>.cpp.
 
+  // CLI11 turns "-1" or a number beyond 64 bits into an unsigned seed without complaint
+  // (wrapping or saturating): every --seed must be a whole number in [0, 2^64) as typed.
+  const CLI::Validator seed_check(
+      [](std::string& text) {
+        uint64_t value = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+        if (!text.empty() && ec == std::errc() && ptr == end) return std::string();
+        return "'" + text + "': expected a whole number from 0 to 18446744073709551615";
+      },
+      "UINT64");
+  std::function<void(CLI::App*)> check_seeds = [&](CLI::App* command) {
+    if (CLI::Option* seed = command->get_option_no_throw("--seed")) seed->check(seed_check);
+    for (CLI::App* sub : command->get_subcommands([](CLI::App*) { return true; })) {
+      check_seeds(sub);
+    }
+  };
+  check_seeds(&app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -278,6 +300,13 @@ int main(int argc, char** argv) {
   if (app.get_subcommands().empty()) {
     std::cerr << app.help() << "\nerror: a command is required\n";
     return 2;
+  }
+  for (CLI::App* group : {scene, demo}) {
+    if (group->parsed() && group->get_subcommands().empty()) {
+      std::cerr << group->help() << "\nerror: " << group->get_name()
+                << ": a subcommand is required\n";
+      return 2;
+    }
   }
   try {
     if (scenes->parsed()) return cmd_scenes(scenes_dir);

@@ -10,3 +10,8 @@ target_compile_definitions(bench_experiment_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_experiment_test backhoe-bench)
 backhoe_add_test(bench_perturbation_test SOURCES perturbation_test.cpp DEPS backhoe::scene)
+# Bad input for every subcommand, as a table (issue 10).
+backhoe_add_test(bench_cli_table_test SOURCES cli_table_test.cpp)
+target_compile_definitions(bench_cli_table_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_cli_table_test backhoe-bench)
