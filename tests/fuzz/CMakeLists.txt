@@ -5,7 +5,8 @@
 # tests/fuzz/run.
 backhoe_add_library(fuzz_targets
   SOURCES targets.cpp
-  DEPS backhoe::scene backhoe::robot backhoe::control backhoe::planner_dmp backhoe::perception)
+  DEPS backhoe::scene backhoe::robot backhoe::control backhoe::planner_dmp backhoe::perception
+       backhoe::bench_experiment)
 target_compile_definitions(backhoe_fuzz_targets PRIVATE BACKHOE_SCENES_DIR="${BACKHOE_SCENES_DIR}")
 
 backhoe_add_test(fuzz_regression_test SOURCES regression_test.cpp DEPS backhoe::fuzz_targets)
@@ -27,9 +28,10 @@ set(BACKHOE_FUZZ_SECONDS 300 CACHE STRING "Seconds each harness runs under `ctes
 # the files our own writers make (fuzz_make_seeds, for formats with no checked-in example).
 set(seeds_dir ${CMAKE_CURRENT_BINARY_DIR}/seeds)
 set(seed_globs_scene_yaml ${BACKHOE_SCENES_DIR}/*.yaml ${BACKHOE_TESTS_DIR}/data/scenes/*.yaml)
+set(seed_globs_experiment_yaml ${BACKHOE_SCENES_DIR}/experiments/*.yaml)
 set(seed_globs_urdf ${BACKHOE_SCENES_DIR}/robots/*.urdf ${BACKHOE_TESTS_DIR}/data/urdf/*.urdf)
 set(fuzz_target_names
-  scene_yaml urdf demo_csv trajectory_csv trajectory_json skill_json octomap_bt)
+  scene_yaml urdf demo_csv trajectory_csv trajectory_json skill_json octomap_bt experiment_yaml)
 
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE backhoe::fuzz_targets backhoe_warnings)

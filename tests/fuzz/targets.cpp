@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bench/experiment.h"
 #include "core/control/trajectory.h"
 #include "core/perception/pipeline.h"
 #include "core/robot/backhoe.h"
@@ -218,15 +219,29 @@ Outcome octomap_bt(const uint8_t* data, size_t size) {
   }
 }
 
+Outcome experiment_yaml(const uint8_t* data, size_t size) {
+  const fs::path path = write_scratch("fuzz_experiment.yaml", data, size);
+  try {
+    const ExperimentSpec spec = load_experiment(path.string(), BACKHOE_SCENES_DIR);
+    (void)spec;
+    Outcome o;
+    o.accepted = true;
+    return o;
+  } catch (const std::invalid_argument& e) {
+    return rejected(e.what(), path.string());
+  }
+}
+
 const std::vector<Target>& all_targets() {
   static const std::vector<Target> targets = {
       {"scene_yaml", scene_yaml, 16384},
       {"urdf", urdf, 16384},
-      {"demo_csv", demo_csv, 8192},
-      {"trajectory_csv", trajectory_csv, 8192},
+      {"demo_csv", demo_csv, 16384},
+      {"trajectory_csv", trajectory_csv, 16384},
       {"trajectory_json", trajectory_json, 8192},
       {"skill_json", skill_json, 16384},
       {"octomap_bt", octomap_bt, 16384},
+      {"experiment_yaml", experiment_yaml, 16384},
   };
   return targets;
 }

@@ -9,7 +9,8 @@
 /// The contract each target checks (beyond "no crash, no sanitizer report, no hang"):
 /// - bad input is rejected only with the loader's documented exception type (SceneError,
 ///   RobotModelError, TrajectoryError, DemonstrationError, SkillError, std::runtime_error for
-///   .bt); any other exception escapes the target, which libFuzzer reports as a crash;
+///   .bt, std::invalid_argument for experiments); any other exception escapes the target, which
+///   libFuzzer reports as a crash;
 /// - the rejection message names the file it came from;
 /// - accepted input survives the format's own round trip (write, read back, same content).
 #include <cstddef>
@@ -43,6 +44,7 @@ Outcome trajectory_csv(const uint8_t* data, size_t size);   ///< Trajectory::rea
 Outcome trajectory_json(const uint8_t* data, size_t size);  ///< Trajectory::from_json
 Outcome skill_json(const uint8_t* data, size_t size);       ///< DmpSkill::from_json
 Outcome octomap_bt(const uint8_t* data, size_t size);       ///< PerceptionMap::read_bt
+Outcome experiment_yaml(const uint8_t* data, size_t size);  ///< load_experiment (bench)
 
 /// Every target, in a fixed order.
 const std::vector<Target>& all_targets();
