@@ -15,3 +15,9 @@ backhoe_add_test(bench_cli_table_test SOURCES cli_table_test.cpp)
 target_compile_definitions(bench_cli_table_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_cli_table_test backhoe-bench)
+# Same seed, same result.json and trajectory.csv (issue 10).
+backhoe_add_test(bench_determinism_test SOURCES determinism_test.cpp
+  DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_determinism_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_determinism_test backhoe-bench)
