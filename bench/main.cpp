@@ -253,11 +253,13 @@ int main(int argc, char** argv) {
 
   ExecuteOptions execute_options;
   auto* execute_cmd = app.add_subcommand(
-      "execute", "Execute a trajectory in the Bullet harness; write execution.json, executed.csv "
-                 "and particles.csv");
+      "execute",
+      "Execute a trajectory in the Bullet harness; write execution.json, executed.csv "
+      "and particles.csv");
   execute_cmd->add_option("--scene", execute_options.scene_file, "Scene YAML file")->required();
-  execute_cmd->add_option("--trajectory", execute_options.trajectory_file,
-                          "Trajectory CSV (trajectory.csv of `run`, joint or task space)")
+  execute_cmd
+      ->add_option("--trajectory", execute_options.trajectory_file,
+                   "Trajectory CSV (trajectory.csv of `run`, joint or task space)")
       ->required();
   execute_cmd->add_option("--phases", execute_options.phases_file,
                           "result.json of `run`: phase kinds, loaded flags, bands and time spans");
