@@ -97,6 +97,8 @@ std::vector<ExecutionPhase> execution_phases(const Scene& scene, const json& rec
 }
 
 json execution_json(const ExecutionReport& report, const SimSettings& settings, uint64_t seed) {
+  // Swing, boom, stick, bucket.
+  const auto per_joint = [](const Eigen::Vector4d& v) { return json{v(0), v(1), v(2), v(3)}; };
   json contacts = json::array();
   for (const SimContact& c : report.contacts) {
     contacts.push_back({{"t_s", c.t_s},
@@ -112,6 +114,10 @@ json execution_json(const ExecutionReport& report, const SimSettings& settings, 
           {"tilt_violation_integral_rad_s", report.tilt_violation_integral_rad_s},
           {"tracking_rms_rad", report.tracking_rms_rad},
           {"tracking_max_rad", report.tracking_max_rad},
+          {"tracking_max_joint_rad", per_joint(report.tracking_max_joint_rad)},
+          {"tracking_max_time_s", per_joint(report.tracking_max_time_s)},
+          {"saturation_fraction", per_joint(report.saturation_fraction)},
+          {"peak_torque_ratio", per_joint(report.peak_torque_ratio)},
           {"cycle_time_s", report.cycle_time_s},
           {"energy_J", report.energy_j},
           {"min_clearance_m", finite_or_null(report.min_clearance_m)},

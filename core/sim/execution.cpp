@@ -39,9 +39,13 @@ JointController::JointController(const Backhoe& robot, const Eigen::Isometry3d& 
 
 Eigen::Vector4d JointController::update(const Eigen::Vector4d& q_ref, const Eigen::Vector4d& qd_ref,
                                         const Eigen::Vector4d& q, const Eigen::Vector4d& qd,
-                                        double dt) {
+                                        double dt, const Eigen::Vector4d& qdd_ref) {
   Eigen::Vector4d tau_ff = Eigen::Vector4d::Zero();
   if (settings_.control.gravity_feedforward) tau_ff = gravity_torques(robot_, X_WB_, q);
+  if (settings_.control.inertial_feedforward) {
+    // Computed torque on the reference: the torque that makes the model follow qdd_ref.
+    tau_ff += mass_matrix(robot_, q_ref) * qdd_ref + coriolis_torques(robot_, q_ref, qd_ref);
+  }
   Eigen::Vector4d tau;
   for (int j = 0; j < kNumJoints; ++j) {
     const double e = q_ref(j) - q(j);
@@ -51,8 +55,9 @@ Eigen::Vector4d JointController::update(const Eigen::Vector4d& q_ref, const Eige
     const double unsat = tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed;
     const bool saturated = std::abs(unsat) >= effort_(j) && unsat * e > 0;
     if (!saturated) integral_(j) += e * dt;
-    tau(j) =
-        std::clamp(tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed, -effort_(j), effort_(j));
+    const double asked = tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed;
+    demand_ratio_(j) = std::abs(asked) / effort_(j);
+    tau(j) = std::clamp(asked, -effort_(j), effort_(j));
   }
   if (!settings_.hydraulics.enabled) return tau;
   // Valve and oil lag, then the pump's flow limit on the joint rate.
@@ -85,13 +90,16 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     phases.push_back(carry);
   }
   const double dt = settings.time_step_s;
-  const auto evaluate = [&](double t, Eigen::Vector4d* q, Eigen::Vector4d* qd) {
-    Eigen::VectorXd y, yd;
-    ref.evaluate(t, &y, &yd);
+  const auto evaluate = [&](double t, Eigen::Vector4d* q, Eigen::Vector4d* qd,
+                            Eigen::Vector4d* qdd = nullptr) {
+    Eigen::VectorXd y, yd, ydd;
+    ref.evaluate(t, &y, &yd, &ydd);
     *q = y;
-    *qd = t >= ref.end_time() ? Eigen::Vector4d::Zero() : Eigen::Vector4d(yd);
+    const bool after = t >= ref.end_time();
+    *qd = after ? Eigen::Vector4d::Zero() : Eigen::Vector4d(yd);
+    if (qdd) *qdd = after ? Eigen::Vector4d::Zero() : Eigen::Vector4d(ydd);
   };
-  Eigen::Vector4d q_ref, qd_ref;
+  Eigen::Vector4d q_ref, qd_ref, qdd_ref = Eigen::Vector4d::Zero();
   evaluate(ref.start_time(), &q_ref, &qd_ref);
 
   SimWorld world(robot, scene, settings, q_ref);
@@ -120,10 +128,12 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
   // (link, body) -> (index into report.contacts, last time seen [s])
   std::map<std::pair<int, std::string>, std::pair<size_t, double>> open_contacts;
 
-  const auto step_arm = [&](const Eigen::Vector4d& qr, const Eigen::Vector4d& qdr, double t_traj,
-                            bool measure) {
+  Eigen::Vector4d saturated_steps = Eigen::Vector4d::Zero();
+  int64_t measured_steps = 0;
+  const auto step_arm = [&](const Eigen::Vector4d& qr, const Eigen::Vector4d& qdr,
+                            const Eigen::Vector4d& qddr, double t_traj, bool measure) {
     const Eigen::Vector4d q = world.q(), qd = world.qd();
-    const Eigen::Vector4d tau = controller.update(qr, qdr, q, qd, dt);
+    const Eigen::Vector4d tau = controller.update(qr, qdr, q, qd, dt, qddr);
     const Eigen::Vector4d applied =
         tau.cwiseMax(-world.effort_limits()).cwiseMin(world.effort_limits());
     world.step(applied);  // SimWorld adds the joint damping
@@ -134,6 +144,16 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     sq_err_sum += err.squaredNorm();
     err_samples += kNumJoints;
     report.tracking_max_rad = std::max(report.tracking_max_rad, err.cwiseAbs().maxCoeff());
+    ++measured_steps;
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (std::abs(err(j)) > report.tracking_max_joint_rad(j)) {
+        report.tracking_max_joint_rad(j) = std::abs(err(j));
+        report.tracking_max_time_s(j) = t_traj;
+      }
+      const double demand = controller.demand_ratio()(j);
+      if (demand >= 1.0) saturated_steps(j) += 1.0;
+      report.peak_torque_ratio(j) = std::max(report.peak_torque_ratio(j), demand);
+    }
     const ExecutionPhase* phase = phase_at(phases, t_traj);
     const double violation = band_violation(*phase, robot.task_pose(q1).psi);
     report.max_tilt_violation_rad = std::max(report.max_tilt_violation_rad, violation);
@@ -204,7 +224,8 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     Eigen::Vector4d qr, qdr;
     evaluate(t_traj, &qr, &qdr);
     const int settle_steps = static_cast<int>(std::ceil(settings.soil.settle_time_s / dt));
-    for (int k = 0; k < settle_steps; ++k) step_arm(qr, Eigen::Vector4d::Zero(), t_traj, false);
+    for (int k = 0; k < settle_steps; ++k)
+      step_arm(qr, Eigen::Vector4d::Zero(), Eigen::Vector4d::Zero(), t_traj, false);
     report.particle_count = world.remove_particles_outside_bucket();
     report.particle_radius_m = world.particle_radius();
     left_at.assign(report.particle_count, std::numeric_limits<double>::infinity());
@@ -223,8 +244,8 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     if (!filled && first_loaded && t + 1e-9 >= first_loaded->t_start_s) fill(t);
     const ExecutionPhase* phase = phase_at(phases, t);
     world.set_bucket_terrain_collision(!phase->bucket_terrain_allowed);
-    evaluate(t + dt, &q_ref, &qd_ref);
-    step_arm(q_ref, qd_ref, t + dt, true);
+    evaluate(t + dt, &q_ref, &qd_ref, &qdd_ref);
+    step_arm(q_ref, qd_ref, qdd_ref, t + dt, true);
     if (filled) {
       classify(t + dt);
       if (t + dt + 1e-12 >= next_record_t) {
@@ -249,7 +270,7 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     double tl = ts.back();
     for (int k = 0; k < landing_steps; ++k) {
       tl += dt;
-      step_arm(q_ref, Eigen::Vector4d::Zero(), tl, false);
+      step_arm(q_ref, Eigen::Vector4d::Zero(), Eigen::Vector4d::Zero(), tl, false);
       ts.push_back(tl);
       qs.push_back(world.q());
       qds.push_back(world.qd());
@@ -273,6 +294,7 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     }
   }
   report.tracking_rms_rad = err_samples ? std::sqrt(sq_err_sum / err_samples) : 0.0;
+  if (measured_steps > 0) report.saturation_fraction = saturated_steps / measured_steps;
   report.executed_collision = !report.contacts.empty();
   report.simulated_time_s = world.time();
   report.steps = static_cast<int64_t>(std::llround(world.time() / dt));

@@ -60,6 +60,11 @@ struct ControllerSettings {
   /// Adds the static gravity torques of the arm model (URDF inertials, no payload) to the PID
   /// output; the integral term takes the payload.
   bool gravity_feedforward = true;
+  /// Beyond the paper: computed-torque (inverse-dynamics) feedforward of the reference,
+  /// M(q_ref) qdd_ref + C(q_ref, qd_ref) qd_ref, from the URDF inertials (no payload), added to
+  /// the gravity feedforward and the PID on the error. Without it the PID alone must produce the
+  /// torque that accelerates the arm, which costs a tracking error of ~J qdd / kp.
+  bool inertial_feedforward = true;
 };
 
 /// Optional hydraulic actuator model: the torque the valve asks for is delivered through a
@@ -140,6 +145,14 @@ struct ExecutionReport {
   double tilt_violation_integral_rad_s = 0.0;  ///< its time integral
   double tracking_rms_rad = 0.0;               ///< RMS over time and joints of q_ref - q
   double tracking_max_rad = 0.0;               ///< largest |q_ref - q| of any joint
+  /// Per joint (swing, boom, stick, bucket): largest |q_ref - q| [rad] and the trajectory time
+  /// at which it occurred [s].
+  Eigen::Vector4d tracking_max_joint_rad = Eigen::Vector4d::Zero();
+  Eigen::Vector4d tracking_max_time_s = Eigen::Vector4d::Zero();
+  /// Per joint: fraction of the measured steps in which the controller asked for at least the
+  /// effort limit (the actuator saturated), and the largest |torque asked| / effort limit.
+  Eigen::Vector4d saturation_fraction = Eigen::Vector4d::Zero();
+  Eigen::Vector4d peak_torque_ratio = Eigen::Vector4d::Zero();
   std::vector<SimContact> contacts;
   bool executed_collision = false;  ///< any contact was reported
   double cycle_time_s = 0.0;        ///< from the start until the arm settled at the final reference
@@ -174,6 +187,13 @@ Eigen::Vector4d joint_inertias(const Backhoe& robot, const Eigen::Vector4d& q, d
 /// Torques [N m] that hold the arm model still at q against gravity (g = 9.81 along -z of W).
 Eigen::Vector4d gravity_torques(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
                                 const Eigen::Vector4d& q);
+/// Joint-space mass matrix M(q) of the arm model [kg m^2] (URDF inertials, no payload):
+/// sum over links of m Jv^T Jv + Jw^T I_W Jw at the link COMs.
+Eigen::Matrix4d mass_matrix(const Backhoe& robot, const Eigen::Vector4d& q);
+/// Coriolis and centrifugal torques C(q, qd) qd [N m] of the arm model, from the Christoffel
+/// symbols of mass_matrix (its derivatives by central differences, step 1e-5 rad).
+Eigen::Vector4d coriolis_torques(const Backhoe& robot, const Eigen::Vector4d& q,
+                                 const Eigen::Vector4d& qd);
 /// Pole-placement gains of every joint for the settings (see ControllerSettings).
 std::array<PidGains, kNumJoints> pid_gains(const Backhoe& robot, const ControllerSettings& settings,
                                            double payload_kg);
@@ -184,11 +204,15 @@ class JointController {
  public:
   JointController(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const SimSettings& settings,
                   const Eigen::Vector4d& effort_limits_nm, double payload_kg);
-  /// Torque for this step [N m] from the references q_ref [rad], qd_ref [rad/s] and the measured
-  /// q, qd; dt [s] is the control period.
+  /// Torque for this step [N m] from the references q_ref [rad], qd_ref [rad/s], qdd_ref
+  /// [rad/s^2] (used by the inertial feedforward only) and the measured q, qd; dt [s] is the
+  /// control period.
   Eigen::Vector4d update(const Eigen::Vector4d& q_ref, const Eigen::Vector4d& qd_ref,
-                         const Eigen::Vector4d& q, const Eigen::Vector4d& qd, double dt);
+                         const Eigen::Vector4d& q, const Eigen::Vector4d& qd, double dt,
+                         const Eigen::Vector4d& qdd_ref = Eigen::Vector4d::Zero());
   const std::array<PidGains, kNumJoints>& gains() const { return gains_; }
+  /// |torque asked| / effort limit of each joint at the last update, before saturation.
+  const Eigen::Vector4d& demand_ratio() const { return demand_ratio_; }
 
  private:
   const Backhoe& robot_;
@@ -198,6 +222,7 @@ class JointController {
   std::array<PidGains, kNumJoints> gains_;
   Eigen::Vector4d integral_ = Eigen::Vector4d::Zero();
   Eigen::Vector4d actuator_ = Eigen::Vector4d::Zero();
+  Eigen::Vector4d demand_ratio_ = Eigen::Vector4d::Zero();
 };
 
 /// Struck volume of the bucket [m^3]: its x-z profile (convex hull of the bucket link's plates)

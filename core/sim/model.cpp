@@ -90,6 +90,37 @@ Eigen::Vector4d gravity_torques(const Backhoe& robot, const Eigen::Isometry3d& X
   return -generalized;  // the torques that cancel gravity's generalized force
 }
 
+Eigen::Matrix4d mass_matrix(const Backhoe& robot, const Eigen::Vector4d& q) {
+  const LinkPoses X = robot.forward_kinematics(q);
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  for (int k = static_cast<int>(LinkId::kUpper); k <= static_cast<int>(LinkId::kBucket); ++k) {
+    const LinkInertial& in = robot.inertials()[k];
+    const Eigen::Matrix<double, 6, 4> J =
+        robot.geometric_jacobian(q, static_cast<LinkId>(k), in.p_LCom);
+    const Eigen::Matrix3d R = X[k].linear();
+    const Eigen::Matrix3d I = R * in.I_Com * R.transpose();
+    M += in.mass_kg * J.topRows<3>().transpose() * J.topRows<3>() +
+         J.bottomRows<3>().transpose() * I * J.bottomRows<3>();
+  }
+  return 0.5 * (M + M.transpose());
+}
+
+Eigen::Vector4d coriolis_torques(const Backhoe& robot, const Eigen::Vector4d& q,
+                                 const Eigen::Vector4d& qd) {
+  // C(q, qd) qd = Mdot qd - 1/2 d/dq (qd^T M qd), both by central differences.
+  constexpr double h = 1e-5;
+  const Eigen::Matrix4d M_dot =
+      (mass_matrix(robot, q + h * qd) - mass_matrix(robot, q - h * qd)) / (2.0 * h);
+  Eigen::Vector4d grad;
+  for (int i = 0; i < kNumJoints; ++i) {
+    Eigen::Vector4d dq = Eigen::Vector4d::Zero();
+    dq(i) = h;
+    grad(i) = (qd.dot(mass_matrix(robot, q + dq) * qd) - qd.dot(mass_matrix(robot, q - dq) * qd)) /
+              (2.0 * h);
+  }
+  return M_dot * qd - 0.5 * grad;
+}
+
 std::array<PidGains, kNumJoints> pid_gains(const Backhoe& robot, const ControllerSettings& settings,
                                            double payload_kg) {
   const Eigen::Vector4d J = joint_inertias(robot, settings.nominal_q, payload_kg);

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <iostream>
 
@@ -112,6 +113,48 @@ TEST(SimModel, GravityTorquesHoldTheArmInBullet) {
   EXPECT_GT((falling.q() - q0).cwiseAbs().maxCoeff(), 0.05);  // without it the arm drops
 }
 
+TEST(SimModel, MassMatrixMatchesBulletForwardDynamics) {
+  // The computed-torque feedforward's model against Bullet's articulated-body dynamics: the
+  // torque M(q) qdd + g(q) applied to the arm at rest gives Bullet's joint acceleration qdd.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Eigen::Vector4d q0 = deg(20, 30, 90, 30);
+  const Eigen::Matrix4d M = mass_matrix(robot, q0);
+  EXPECT_LT((M - M.transpose()).norm(), 1e-9 * M.norm());
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(M).eigenvalues().minCoeff(), 0.0);
+  // The diagonal is the inertia about each joint with the distal joints locked.
+  const Eigen::Vector4d J = joint_inertias(robot, q0, 0.0);
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(M(j, j), J(j), 1e-6 * J(j)) << "joint " << j;
+  const Eigen::Vector4d qdd(0.2, 0.15, -0.3, 0.6);
+  SimWorld world(robot, scene, SimSettings{}, q0);
+  const Eigen::Vector4d tau = M * qdd + gravity_torques(robot, scene.robot.X_WB, q0);
+  ASSERT_TRUE((tau.cwiseAbs().array() < world.effort_limits().array()).all()) << tau.transpose();
+  world.step(tau);
+  const Eigen::Vector4d measured = world.qd() / SimSettings{}.time_step_s;
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_NEAR(measured(j), qdd(j), 0.03 * qdd.cwiseAbs().maxCoeff()) << "joint " << j;
+  }
+  // Without the inertial term the same step barely moves the arm.
+  SimWorld still(robot, scene, SimSettings{}, q0);
+  still.step(gravity_torques(robot, scene.robot.X_WB, q0));
+  EXPECT_LT((still.qd() / SimSettings{}.time_step_s).cwiseAbs().maxCoeff(), 0.05);
+}
+
+TEST(SimModel, CoriolisTorquesArePowerFree) {
+  // With C from the Christoffel symbols, Mdot - 2C is skew: qd . (Mdot qd - 2 C qd) = 0, and the
+  // term vanishes at rest and is quadratic in qd.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Eigen::Vector4d q = deg(10, 20, 80, 10), qd(0.5, -0.3, 0.4, 0.8);
+  const Eigen::Vector4d c = coriolis_torques(robot, q, qd);
+  const double h = 1e-6;
+  const Eigen::Matrix4d M_dot =
+      (mass_matrix(robot, q + h * qd) - mass_matrix(robot, q - h * qd)) / (2 * h);
+  EXPECT_GT(c.norm(), 1.0);  // real centrifugal torques of a 20 t arm [N m]
+  EXPECT_NEAR(qd.dot(M_dot * qd - 2.0 * c), 0.0, 1e-4 * std::abs(qd.dot(M_dot * qd)) + 1e-3);
+  EXPECT_LT(coriolis_torques(robot, q, Eigen::Vector4d::Zero()).norm(), 1e-9);
+  EXPECT_LT((coriolis_torques(robot, q, 2.0 * qd) - 4.0 * c).norm(), 1e-4 * c.norm());
+}
+
 TEST(Execute, LevelCarryKeepsTheSoil) {
   const Backhoe robot = testing::shipped_backhoe();
   const Scene scene = loading_scene();
@@ -196,6 +239,26 @@ TEST(Execute, JointStepResponseSettles) {
     EXPECT_LT(overshoot, 0.30) << "joint " << j;
     EXPECT_GT(overshoot, 0.10) << "joint " << j;  // a real PID zero, not a critically damped fake
   }
+}
+
+TEST(Execute, InertialFeedforwardTightensTracking) {
+  // A swing, boom and bucket move within every torque limit (swing peak 0.38 rad/s^2, 4.4e4 of
+  // 7e4 N m): the computed-torque feedforward removes most of the PID's tracking error.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Trajectory traj = moves({deg(0, 30, 90, 30), deg(-60, 20, 80, 20)}, {4.0});
+  SimSettings pid_only;
+  pid_only.control.inertial_feedforward = false;
+  const ExecutionReport off = execute(robot, scene, traj, {}, pid_only, 11).report;
+  const ExecutionReport on = execute(robot, scene, traj, {}, SimSettings{}, 11).report;
+  std::cout << "tracking max: PID only " << off.tracking_max_rad << " rad, with feedforward "
+            << on.tracking_max_rad << " rad; rms " << off.tracking_rms_rad << " / "
+            << on.tracking_rms_rad << " rad\n";
+  EXPECT_LT(on.tracking_max_rad, 0.5 * off.tracking_max_rad);
+  EXPECT_LT(on.tracking_rms_rad, 0.5 * off.tracking_rms_rad);
+  EXPECT_EQ(on.saturation_fraction.maxCoeff(), 0.0);
+  EXPECT_LT(on.peak_torque_ratio.maxCoeff(), 1.0);
+  EXPECT_GT(on.peak_torque_ratio(0), 0.2);  // the swing works
 }
 
 TEST(Execute, HoldingStillKeepsTrackingBounded) {
