@@ -117,10 +117,11 @@ void BM_HarnessSoil(benchmark::State& state) {
   double t = 0.0;
   const auto step = [&] {
     t += dt;
-    Eigen::Vector4d q_ref = q0, qd_ref = Eigen::Vector4d::Zero();
+    Eigen::Vector4d q_ref = q0, qd_ref = Eigen::Vector4d::Zero(), qdd_ref = Eigen::Vector4d::Zero();
     q_ref(0) = 0.5 * std::sin(0.5 * t);  // swing +-0.5 rad, peak 0.25 rad/s
     qd_ref(0) = 0.25 * std::cos(0.5 * t);
-    world.step(pid.update(q_ref, qd_ref, world.q(), world.qd(), dt));
+    qdd_ref(0) = -0.125 * std::sin(0.5 * t);
+    world.step(pid.update(q_ref, qd_ref, world.q(), world.qd(), dt, qdd_ref));
   };
   for (int k = 0; k < static_cast<int>(1.0 / dt); ++k) step();  // settle, not timed
   int64_t steps = 0;
