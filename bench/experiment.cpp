@@ -402,7 +402,8 @@ std::atomic<bool> g_interrupted{false};
 extern "C" void on_interrupt(int) { g_interrupted = true; }
 
 std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec& t,
-                                    const std::string& exe, const fs::path& dir) {
+                                    const std::string& exe, const fs::path& dir,
+                                    const std::string& slots_dir) {
   std::vector<std::string> args = {exe,
                                    "run",
                                    "--scene",
@@ -428,6 +429,9 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
   }
   // The execution flags exist once the Bullet harness is in the build; only non-defaults are
   // passed so an experiment that does not ask for them runs either way.
+  // Failed trials export their meshes (core/export); the slots folder bounds how many an
+  // experiment writes, across its child processes.
+  args.insert(args.end(), {"--failure-export-slots", slots_dir});
   if (t.hydraulics) args.push_back("--hydraulics");
   if (!spec.execute) args.push_back("--no-execute");
   return args;
@@ -461,7 +465,8 @@ struct Running {
 
 pid_t launch(const ExperimentSpec& spec, const TrialSpec& t, const std::string& exe,
              const fs::path& dir) {
-  const std::vector<std::string> args = child_args(spec, t, exe, dir);
+  const std::vector<std::string> args =
+      child_args(spec, t, exe, dir, (dir.parent_path().parent_path() / "failure-slots").string());
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -635,27 +640,28 @@ int run_experiment(const ExperimentSpec& spec, const RunnerOptions& options, std
       const fs::path dir = trials_dir / t.id;
       fs::remove_all(dir, ec);  // a half-run trial from an interrupted run starts over
       fs::create_directories(dir);
-      write_json_atomically(dir / "trial.json",
-                            {{"index", t.index},
-                             {"id", t.id},
-                             {"experiment", spec.name},
-                             {"experiment_key", t.experiment_key},
-                             {"scene_file", t.scene_file},
-                             {"scene", t.scene_stem},
-                             {"planner", t.planner.name},
-                             {"planner_label", t.planner.label},
-                             {"params", t.planner.params},
-                             {"backend", t.collision.backend},
-                             {"map_source", t.collision.map_source},
-                             {"map_resolution_m", t.collision.map_resolution_m},
-                             {"hydraulics", t.hydraulics},
-                             {"execute", spec.execute},
-                             {"seed", t.seed},
-                             {"time_limit_s", spec.time_limit_s},
-                             {"memory_limit_mb", spec.limits.memory_mb},
-                             {"wall_limit_s", spec.resolved_wall_s()},
-                             {"perturbation", perturbation_to_json(spec.perturbation)},
-                             {"args", child_args(spec, t, "backhoe-bench", "<trial folder>")}});
+      write_json_atomically(
+          dir / "trial.json",
+          {{"index", t.index},
+           {"id", t.id},
+           {"experiment", spec.name},
+           {"experiment_key", t.experiment_key},
+           {"scene_file", t.scene_file},
+           {"scene", t.scene_stem},
+           {"planner", t.planner.name},
+           {"planner_label", t.planner.label},
+           {"params", t.planner.params},
+           {"backend", t.collision.backend},
+           {"map_source", t.collision.map_source},
+           {"map_resolution_m", t.collision.map_resolution_m},
+           {"hydraulics", t.hydraulics},
+           {"execute", spec.execute},
+           {"seed", t.seed},
+           {"time_limit_s", spec.time_limit_s},
+           {"memory_limit_mb", spec.limits.memory_mb},
+           {"wall_limit_s", spec.resolved_wall_s()},
+           {"perturbation", perturbation_to_json(spec.perturbation)},
+           {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>")}});
       running.push_back({t, launch(spec, t, options.exe, dir), std::chrono::steady_clock::now()});
       draw("");
     }
