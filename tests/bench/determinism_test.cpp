@@ -42,6 +42,9 @@ std::string read_file(const fs::path& p) {
 // The fields that measure wall-clock time, and the wall-clock figures planners quote in their
 // messages ("simplification time 0.0123 s"): everything else must repeat exactly.
 bool is_wall_clock_key(const std::string& key) {
+  // Planner properties in OMPL's naming that are timings: "simplification time REAL",
+  // "roadmap construction time REAL", "query time REAL".
+  if (key.size() > 10 && key.compare(key.size() - 10, 10, " time REAL") == 0) return true;
   return key == "planning_time_s" || key == "time_s" || key == "wall_time_s";
 }
 
