@@ -1,4 +1,5 @@
 #include "bench/execute_command.h"
+#include "bench/atomic_write.h"
 
 #include <spdlog/spdlog.h>
 
@@ -16,23 +17,6 @@ namespace backhoe {
 namespace {
 
 using json = nlohmann::json;
-
-void write_text_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string());
-  }
-}
 
 json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -146,7 +130,7 @@ void write_execution_files(const fs::path& dir, const ExecutionResult& result) {
           << ',' << to_string(static_cast<ParticleState>(f.state[i])) << '\n';
     }
   }
-  write_text_atomically(dir / "particles.csv", csv.str());
+  write_atomically(dir / "particles.csv", csv.str());
 }
 
 std::string execution_summary_line(const ExecutionReport& r) {
@@ -217,7 +201,7 @@ int run_execute(const ExecuteOptions& options, std::ostream& out) {
   doc["trajectory"] = options.trajectory_file;
   doc["wall_time_s"] = result.wall_time_s;  // not part of the report: differs between runs
   write_execution_files(dir, result);
-  write_text_atomically(dir / "execution.json", doc.dump(2) + "\n");
+  write_atomically(dir / "execution.json", doc.dump(2) + "\n");
   out << execution_summary_line(result.report) << "\nsimulated " << result.report.simulated_time_s
       << " s in " << result.wall_time_s << " s wall ("
       << result.report.simulated_time_s / std::max(result.wall_time_s, 1e-9)

@@ -1,4 +1,5 @@
 #include "bench/report.h"
+#include "bench/atomic_write.h"
 
 #include <sys/wait.h>
 
@@ -24,17 +25,6 @@ namespace backhoe {
 namespace {
 
 using json = nlohmann::json;
-
-void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    if (!out.flush()) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
 
 std::string read_file(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -1,4 +1,5 @@
 #include "bench/results_writer.h"
+#include "bench/atomic_write.h"
 
 #include <sqlite3.h>
 #include <unistd.h>
@@ -31,17 +32,6 @@ json read_json(const fs::path& p) {
   } catch (const json::exception& e) {
     throw std::runtime_error(p.string() + ": malformed JSON: " + e.what());
   }
-}
-
-void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    if (!out.flush()) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  fs::rename(tmp, path);
 }
 
 std::optional<double> num(const json& j, const char* key) {

@@ -1,4 +1,5 @@
 #include "bench/run_trial.h"
+#include "bench/atomic_write.h"
 
 #include <spdlog/spdlog.h>
 
@@ -38,25 +39,6 @@ using json = nlohmann::json;
 json to_json(const Eigen::Vector4d& q) { return json::array({q(0), q(1), q(2), q(3)}); }
 json to_json(const TaskPose& pose) {
   return {{"p", json::array({pose.p.x(), pose.p.y(), pose.p.z()})}, {"psi", pose.psi}};
-}
-
-// Writes `text` to `path` through a temporary file in the same folder and a rename, so a
-// reader never sees half a file.
-void write_atomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << text;
-    out.flush();
-    if (!out) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string());
-  }
 }
 
 // The independent check of one phase's path: every sample at check_dt against the exact
