@@ -10,6 +10,8 @@ target_link_libraries(backhoe_bench_runner PUBLIC backhoe::sim backhoe::constrai
                       nlohmann_json::nlohmann_json)
 # Failed trials export their meshes and 3D viewer (core/export, issue 9).
 target_link_libraries(backhoe_bench_runner PRIVATE backhoe::export)
+# The perturbation spec's JSON form (result.json "perturbation_spec", read back by `execute`).
+target_link_libraries(backhoe_bench_runner PRIVATE backhoe::bench_experiment)
 
 # Experiments (child process per trial), OMPL .log / SQLite / JSON results, reports.
 find_package(SQLite3 REQUIRED)

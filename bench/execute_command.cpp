@@ -8,8 +8,10 @@
 #include <iomanip>
 #include <sstream>
 
+#include "bench/experiment.h"
 #include "core/constraints/constraint_set.h"
 #include "core/control/trajectory.h"
+#include "core/scene/perturbation.h"
 
 namespace fs = std::filesystem;
 
@@ -109,6 +111,9 @@ json execution_json(const ExecutionReport& report, const SimSettings& settings, 
           {"failure_mode", to_string(report.failure)},
           {"contacts", contacts},
           {"particle_count", report.particle_count},
+          {"soil_start", report.soil_start},
+          {"pile_particle_count", report.pile_particle_count},
+          {"dig_site", report.dig_site},
           {"particle_radius_m", report.particle_radius_m},
           {"simulated_time_s", report.simulated_time_s},
           {"steps", report.steps},
@@ -126,8 +131,9 @@ void write_execution_files(const fs::path& dir, const ExecutionResult& result) {
   csv << "t,id,x,y,z,state\n" << std::setprecision(7);
   for (const ParticleFrame& f : result.particles) {
     for (size_t i = 0; i < f.p_W.size(); ++i) {
-      csv << f.t_s << ',' << i << ',' << f.p_W[i].x() << ',' << f.p_W[i].y() << ',' << f.p_W[i].z()
-          << ',' << to_string(static_cast<ParticleState>(f.state[i])) << '\n';
+      csv << f.t_s << ',' << (f.id.empty() ? static_cast<int>(i) : f.id[i]) << ',' << f.p_W[i].x()
+          << ',' << f.p_W[i].y() << ',' << f.p_W[i].z() << ','
+          << to_string(static_cast<ParticleState>(f.state[i])) << '\n';
     }
   }
   write_atomically(dir / "particles.csv", csv.str());
@@ -147,7 +153,7 @@ std::string execution_summary_line(const ExecutionReport& r) {
 
 int run_execute(const ExecuteOptions& options, std::ostream& out) {
   // Everything that can be wrong is found before anything is written.
-  const Scene scene = load_scene(options.scene_file);
+  Scene scene = load_scene(options.scene_file);
   const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
   const Trajectory raw =
       Trajectory::read_csv(options.trajectory_file, space_of(options.trajectory_file));
@@ -157,6 +163,10 @@ int run_execute(const ExecuteOptions& options, std::ostream& out) {
                                 ": expected a finite rate >= 0");
   }
   std::vector<ExecutionPhase> phases;
+  // With a run's result.json, the execution repeats the in-run one: its seed, its settings and
+  // the scene as the trial perturbed it (perturbation spec and seed as recorded).
+  uint64_t seed = options.seed.value_or(1);
+  bool hydraulics = options.hydraulics, dig_pile = options.dig_pile;
   if (!options.phases_file.empty()) {
     std::ifstream in(options.phases_file);
     if (!in) throw std::invalid_argument(options.phases_file + ": cannot open the phases file");
@@ -169,6 +179,39 @@ int run_execute(const ExecuteOptions& options, std::ostream& out) {
     if (!doc.contains("phases")) {
       throw std::invalid_argument(options.phases_file +
                                   ": no \"phases\" (expected a run result.json)");
+    }
+    try {
+      if (!options.seed) seed = doc.at("seed").get<uint64_t>();
+      if (doc.contains("execution") && doc["execution"].is_object()) {
+        const json& ex = doc["execution"];
+        if (!options.seed && ex.contains("seed")) seed = ex["seed"].get<uint64_t>();
+        hydraulics = hydraulics || ex.value("hydraulics", false);
+        dig_pile = dig_pile || ex.value("soil_start", std::string("filled")) == "dig_pile";
+      }
+      const json& sampled = doc.value("perturbation", json::object());
+      if (sampled.is_object() && !sampled.empty()) {
+        if (!doc.contains("perturbation_spec")) {
+          throw std::invalid_argument(
+              "the trial's scene was perturbed (\"perturbation\") but the file has no "
+              "\"perturbation_spec\" to repeat it; rerun the trial with this version");
+        }
+        const PerturbationSample sample =
+            perturb_scene(&scene,
+                          perturbation_from_json(doc["perturbation_spec"],
+                                                 options.phases_file + ": perturbation_spec"),
+                          doc.at("seed").get<uint64_t>());
+        for (const auto& [name, value] : sample) {
+          if (!sampled.contains(name) || sampled[name].get<double>() != value) {
+            throw std::invalid_argument("perturbation '" + name + "' repeats as " +
+                                        std::to_string(value) + ", not as recorded (scene " +
+                                        options.scene_file + " is not the trial's scene?)");
+          }
+        }
+      }
+    } catch (const json::exception& e) {
+      throw std::invalid_argument(options.phases_file + ": " + e.what());
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(options.phases_file + ": " + e.what());
     }
     phases = execution_phases(scene, doc["phases"], options.phases_file);
     const double end = phases.empty() ? 0.0 : phases.back().t_end_s;
@@ -190,13 +233,14 @@ int run_execute(const ExecuteOptions& options, std::ostream& out) {
                              " cannot be created: " + (ec ? ec.message() : "not a directory"));
   }
   SimSettings settings;
-  settings.hydraulics.enabled = options.hydraulics;
+  settings.hydraulics.enabled = hydraulics;
+  settings.soil.start = dig_pile ? SoilStart::kDigPile : SoilStart::kFilled;
   settings.record_hz = options.record_hz;
   spdlog::info("execute: {} on scene {} ({} s, {} phases), seed {}{}", options.trajectory_file,
-               scene.name, trajectory.duration(), phases.size(), options.seed,
-               options.hydraulics ? ", hydraulics" : "");
-  const ExecutionResult result = execute(robot, scene, trajectory, phases, settings, options.seed);
-  json doc = execution_json(result.report, settings, options.seed);
+               scene.name, trajectory.duration(), phases.size(), seed,
+               std::string(hydraulics ? ", hydraulics" : "") + (dig_pile ? ", dig pile" : ""));
+  const ExecutionResult result = execute(robot, scene, trajectory, phases, settings, seed);
+  json doc = execution_json(result.report, settings, seed);
   doc["scene"] = scene.source_path;
   doc["trajectory"] = options.trajectory_file;
   doc["wall_time_s"] = result.wall_time_s;  // not part of the report: differs between runs

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -23,7 +24,11 @@ struct ExecuteOptions {
   std::string phases_file;      ///< optional: a `run` result.json giving the phases
   std::string out_dir;
   bool hydraulics = false;
-  uint64_t seed = 1;
+  /// A dig run (SoilStart::kDigPile): a soil bed at the dig site, the bucket empty; needs a dig
+  /// phase (from --phases). From the result.json's "execution" when --phases is given.
+  bool dig_pile = false;
+  /// Seed of the soil particles; unset: the result.json's seed with --phases, else 1.
+  std::optional<uint64_t> seed;
   double record_hz = 10.0;
 };
 

@@ -172,6 +172,9 @@ int main(int argc, char** argv) {
                 "Do not execute the joined trajectory in the Bullet harness");
   run->add_flag("--hydraulics", run_options.hydraulics,
                 "Execute with the hydraulic actuator model");
+  run->add_flag("--dig-pile", run_options.dig_pile,
+                "Dig run: execute with a soil bed at the dig site and an empty bucket, and "
+                "measure the fill factor");
   run->add_option("--map-source", run_options.map_source,
                   "Map of the map backends: oracle (voxelised scene) or perceived (the sensor "
                   "rig and perception pipeline at the initial pose)");
@@ -267,7 +270,12 @@ int main(int argc, char** argv) {
       ->required();
   execute_cmd->add_flag("--hydraulics", execute_options.hydraulics,
                         "Hydraulic actuator model (flow-limited rates, first-order lag)");
-  execute_cmd->add_option("--seed", execute_options.seed, "Seed of the soil particle placement");
+  execute_cmd->add_flag("--dig-pile", execute_options.dig_pile,
+                        "Dig run: a soil bed at the dig site, the bucket empty; measures the fill "
+                        "factor (needs a dig phase, from --phases)");
+  execute_cmd->add_option(
+      "--seed", execute_options.seed,
+      "Seed of the soil particles (default: the --phases result's seed, else 1)");
   execute_cmd->add_option("--record-hz", execute_options.record_hz,
                           "Particle frames per second in particles.csv (0: first and last)");
 

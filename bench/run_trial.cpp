@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "bench/execute_command.h"
+#include "bench/experiment.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/octree_world.h"
@@ -328,6 +329,8 @@ TrialSummary run_trial(const RunOptions& options) {
   json sampled = json::object();
   for (const auto& [name, value] : perturbation) sampled[name] = value;
   result["perturbation"] = sampled;
+  // What `execute --phases result.json` needs to rebuild the executed scene exactly.
+  result["perturbation_spec"] = perturbation_to_json(options.perturbation);
   if (!joined.empty()) {
     joined.write_csv((out_dir / ".trajectory.csv.tmp").string(), joint_column_names());
     fs::rename(out_dir / ".trajectory.csv.tmp", out_dir / "trajectory.csv");
@@ -337,6 +340,7 @@ TrialSummary run_trial(const RunOptions& options) {
     // The joined trajectory in the Bullet harness against the true scene (core/sim).
     SimSettings sim;
     sim.hydraulics.enabled = options.hydraulics;
+    sim.soil.start = options.dig_pile ? SoilStart::kDigPile : SoilStart::kFilled;
     const ExecutionResult executed =
         execute(robot, scene, joined, execution_phases(scene, phases, "run"), sim, options.seed);
     write_execution_files(out_dir, executed);

@@ -31,6 +31,9 @@ struct RunOptions {
   /// result.json gets "execution", the folder executed.csv and particles.csv.
   bool execute = true;
   bool hydraulics = false;  ///< with the hydraulic actuator model
+  /// A dig run: the execution starts with a soil bed at the dig site and an empty bucket, and
+  /// measures the fill factor (SoilStart::kDigPile in core/sim).
+  bool dig_pile = false;
   /// Export a failed trial (no plan, timeout, collision, tilt, spill; core/export) into
   /// <out_dir>/failure/: meshes, manifest.json and viewer.html. `failure_export_slots` bounds the
   /// exports of an experiment whose trials run as separate processes (acquire_export_slot in

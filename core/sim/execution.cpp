@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "core/collision/fcl_scene_world.h"
 #include "core/sim/execution.h"
@@ -102,7 +103,20 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
   Eigen::Vector4d q_ref, qd_ref, qdd_ref = Eigen::Vector4d::Zero();
   evaluate(ref.start_time(), &q_ref, &qd_ref);
 
-  SimWorld world(robot, scene, settings, q_ref);
+  // A dig run: the bed at the dig site, the bucket empty until the first dig phase scoops.
+  const ExecutionPhase* dig_phase = nullptr;
+  if (settings.soil.start == SoilStart::kDigPile) {
+    for (const ExecutionPhase& p : phases) {
+      if (p.kind == PhaseKind::kDig) {
+        dig_phase = &p;
+        break;
+      }
+    }
+  }
+  std::optional<DigBed> bed;
+  if (dig_phase) bed = dig_bed(robot, scene, ref, *dig_phase, settings.soil);
+
+  SimWorld world(robot, scene, settings, q_ref, bed ? &*bed : nullptr);
   const FclSceneWorld exact(robot, scene);
   const double payload_kg =
       settings.soil.bulk_density_kg_m3 * settings.soil.fill_level * bucket_struck_volume(robot);
@@ -111,7 +125,7 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
   const ExecutionPhase* first_loaded = nullptr;
   double dump_start = std::numeric_limits<double>::infinity();
   for (const ExecutionPhase& p : phases) {
-    if (p.loaded && !first_loaded) first_loaded = &p;
+    if (p.loaded && !first_loaded && !dig_phase) first_loaded = &p;
     if (p.kind == PhaseKind::kDump) dump_start = std::min(dump_start, p.t_start_s);
   }
 
@@ -121,6 +135,8 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
   std::vector<Eigen::Vector4d> qs, qds;
   std::vector<double> left_at;  // trajectory time a particle first left the bucket (inf: never)
   std::vector<uint8_t> state;
+  // Particles whose fate is scored: the whole fill, or those in the bucket when the dig ended.
+  std::vector<bool> tracked;
   double next_record_t = ref.start_time();
   double next_clearance_t = ref.start_time();
   double sq_err_sum = 0.0;
@@ -198,21 +214,33 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     qds.push_back(qd1);
   };
 
+  bool scored = false;  // dig runs: the scoop has been counted
   const auto classify = [&](double t_traj) {
     const std::vector<Eigen::Vector3d> p = world.particle_positions();
     for (size_t i = 0; i < p.size(); ++i) {
+      if (!tracked[i]) {
+        // The bed: shown in the bucket while the dig goes on, pile otherwise.
+        state[i] = static_cast<uint8_t>(
+            scored || !world.in_bucket(p[i]) ? ParticleState::kPile : ParticleState::kInBucket);
+        continue;
+      }
       if (std::isinf(left_at[i]) && !world.in_bucket(p[i])) left_at[i] = t_traj;
       state[i] = static_cast<uint8_t>(std::isinf(left_at[i])     ? ParticleState::kInBucket
                                       : world.in_truck_bed(p[i]) ? ParticleState::kDelivered
                                                                  : ParticleState::kSpilled);
     }
   };
-  const auto record_particles = [&](double t_traj) {
+  // Dig runs record the resting pile only in full frames (start, end of the dig, final).
+  const auto record_particles = [&](double t_traj, bool full = true) {
     ParticleFrame frame;
     frame.t_s = t_traj;
-    for (const Eigen::Vector3d& p : world.particle_positions())
-      frame.p_W.push_back(p.cast<float>());
-    frame.state = state;
+    const std::vector<Eigen::Vector3d> p = world.particle_positions();
+    for (size_t i = 0; i < p.size(); ++i) {
+      if (!full && state[i] == static_cast<uint8_t>(ParticleState::kPile)) continue;
+      frame.p_W.push_back(p[i].cast<float>());
+      frame.state.push_back(state[i]);
+      frame.id.push_back(static_cast<int>(i));
+    }
     result.particles.push_back(std::move(frame));
   };
 
@@ -228,10 +256,45 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
       step_arm(qr, Eigen::Vector4d::Zero(), Eigen::Vector4d::Zero(), t_traj, false);
     report.particle_count = world.remove_particles_outside_bucket();
     report.particle_radius_m = world.particle_radius();
+    report.soil_start = to_string(SoilStart::kFilled);
+    tracked.assign(report.particle_count, true);
     left_at.assign(report.particle_count, std::numeric_limits<double>::infinity());
     state.assign(report.particle_count, static_cast<uint8_t>(ParticleState::kInBucket));
     record_particles(t_traj);
     next_record_t = t_traj + (settings.record_hz > 0 ? 1.0 / settings.record_hz : 1e300);
+  };
+
+  if (dig_phase) {
+    // The bed settles with the arm held at the start; the trajectory clock waits.
+    filled = true;
+    report.pile_particle_count = world.spawn_dig_bed(seed);
+    report.particle_radius_m = world.particle_radius();
+    report.soil_start = to_string(SoilStart::kDigPile);
+    report.dig_site = bed->site;
+    const int settle_steps = static_cast<int>(std::ceil(settings.soil.bed_settle_time_s / dt));
+    for (int k = 0; k < settle_steps; ++k)
+      step_arm(q_ref, Eigen::Vector4d::Zero(), Eigen::Vector4d::Zero(), ref.start_time(), false);
+    tracked.assign(report.pile_particle_count, false);
+    left_at.assign(report.pile_particle_count, std::numeric_limits<double>::infinity());
+    state.assign(report.pile_particle_count, static_cast<uint8_t>(ParticleState::kPile));
+    record_particles(ref.start_time());
+    next_record_t = ref.start_time() + (settings.record_hz > 0 ? 1.0 / settings.record_hz : 1e300);
+  }
+  // The end of the dig: the particles in the bucket are the load from here on.
+  const auto score_scoop = [&](double t_traj) {
+    scored = true;
+    const std::vector<Eigen::Vector3d> p = world.particle_positions();
+    int held = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+      tracked[i] = world.in_bucket(p[i]);
+      held += tracked[i] ? 1 : 0;
+    }
+    report.particle_count = held;
+    const double r = world.particle_radius();
+    report.fill_factor = held * (4.0 / 3.0 * M_PI * r * r * r) / settings.soil.packing_fraction /
+                         bucket_struck_volume(robot);
+    classify(t_traj);
+    record_particles(t_traj);
   };
 
   // The trajectory, then holding the final reference until the arm settles.
@@ -246,10 +309,11 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
     world.set_bucket_terrain_collision(!phase->bucket_terrain_allowed);
     evaluate(t + dt, &q_ref, &qd_ref, &qdd_ref);
     step_arm(q_ref, qd_ref, qdd_ref, t + dt, true);
+    if (dig_phase && !scored && t + dt + 1e-9 >= dig_phase->t_end_s) score_scoop(t + dt);
     if (filled) {
       classify(t + dt);
       if (t + dt + 1e-12 >= next_record_t) {
-        record_particles(t + dt);
+        record_particles(t + dt, !dig_phase);
         next_record_t += 1.0 / settings.record_hz;
       }
     }
@@ -276,21 +340,28 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
       qds.push_back(world.qd());
       classify(tl);
       if (tl + 1e-12 >= next_record_t) {
-        record_particles(tl);
+        record_particles(tl, !dig_phase);
         next_record_t += 1.0 / settings.record_hz;
       }
     }
-    if (result.particles.empty() || result.particles.back().t_s != tl) record_particles(tl);
-    int spilled = 0, delivered = 0;
+    if (result.particles.empty() || result.particles.back().t_s != tl ||
+        result.particles.back().id.size() != state.size()) {
+      if (!result.particles.empty() && result.particles.back().t_s == tl)
+        result.particles.pop_back();
+      record_particles(tl);
+    }
+    int spilled = 0, delivered = 0, scored_count = 0;
     for (size_t i = 0; i < state.size(); ++i) {
+      if (!tracked[i]) continue;
+      ++scored_count;
       if (state[i] == static_cast<uint8_t>(ParticleState::kDelivered)) ++delivered;
       if (state[i] == static_cast<uint8_t>(ParticleState::kSpilled) && left_at[i] < dump_start) {
         ++spilled;
       }
     }
-    if (!state.empty()) {
-      report.spill_fraction = static_cast<double>(spilled) / state.size();
-      report.delivered_fraction = static_cast<double>(delivered) / state.size();
+    if (scored_count > 0) {
+      report.spill_fraction = static_cast<double>(spilled) / scored_count;
+      report.delivered_fraction = static_cast<double>(delivered) / scored_count;
     }
   }
   report.tracking_rms_rad = err_samples ? std::sqrt(sq_err_sum / err_samples) : 0.0;

@@ -22,10 +22,23 @@
 
 namespace backhoe {
 
+/// Where the soil is when the trajectory starts.
+enum class SoilStart {
+  /// In the bucket, settled at the first loaded phase (a carry/dump run).
+  kFilled,
+  /// A bed of particles at the dig site and an empty bucket, when the run has a dig phase (a
+  /// dig run; see DigBed). Without a dig phase the run falls back to kFilled.
+  kDigPile,
+};
+const char* to_string(SoilStart start);
+/// "filled" or "dig_pile"; throws std::invalid_argument naming the text otherwise.
+SoilStart soil_start_from_string(const std::string& text);
+
 /// Soil as rigid spheres. The count follows from the bucket's struck volume, the fill level, the
 /// particle radius and a random-packing fraction unless `particle_count` is given. Every particle
 /// has the mass of its share of the bulk soil: bulk_density * fill_level * V_struck / count.
 struct SoilSettings {
+  SoilStart start = SoilStart::kFilled;
   double fill_level = 0.5;             ///< fraction of the struck bucket volume filled, (0, 1.2]
   double particle_radius_m = 0.08;     ///< sphere radius [m]
   int particle_count = 0;              ///< 0: from the volume (see above)
@@ -41,6 +54,32 @@ struct SoilSettings {
   /// Particles are dropped into the bucket held still at the first loaded pose and settle for
   /// this long before the trajectory clock starts [s].
   double settle_time_s = 1.0;
+  /// Dig runs (SoilStart::kDigPile): the bed of particles at the dig site (see DigBed). Its
+  /// particles have the radius, friction and mass per particle (bulk_density * sphere volume /
+  /// packing_fraction) of the bucket fill.
+  std::string dig_site;       ///< pile or trench name; empty: the one the dig stroke is nearest
+  double bed_length_m = 2.4;  ///< along the dig direction [m]
+  double bed_width_margin_m = 0.3;  ///< beyond the bucket's outer width on each side [m]
+  double bed_depth_m = 0.6;         ///< below the terrain surface [m]
+  int max_bed_particles = 1500;     ///< a bed needing more is rejected (cost bound)
+  double bed_settle_time_s = 1.5;   ///< the bed settles this long before the trajectory starts [s]
+};
+
+/// The soil bed of a dig run: the terrain under a rectangle at the dig site is lowered by
+/// `depth_m` and the pit is filled with soil particles up to the original surface (at the
+/// packing fraction), so the surface the planners see is unchanged and a bucket that follows the
+/// dig stroke through it scoops real particles. Frame: u along `axis_xy` (towards the far end of
+/// the stroke), v across, in W.
+/// - pile: centred on the pile's centre, the axis radial from the robot base through it;
+/// - trench: along the trench, its far end (from the robot base) at the trench's far end.
+struct DigBed {
+  std::string site;  ///< the pile or trench name
+  Eigen::Vector2d center_xy = Eigen::Vector2d::Zero();
+  Eigen::Vector2d axis_xy = Eigen::Vector2d::UnitX();
+  double length_m = 0.0, width_m = 0.0, depth_m = 0.0;
+  int particle_count = 0;  ///< packing_fraction * length * width * depth / sphere volume
+  /// Whether the point (x, y) of W lies in the bed's rectangle.
+  bool contains(const Eigen::Vector2d& p_xy) const;
 };
 
 /// Per-joint PID gains [N m / rad, N m / (rad s), N m s / rad].
@@ -138,9 +177,17 @@ struct ExecutionReport {
   double spill_fraction = 0.0;
   /// Particles in the truck bed at the end (0 without a truck).
   double delivered_fraction = 0.0;
-  /// Particles in the bucket at the end of the dig (bulk volume over struck volume); NaN when
-  /// the run has no dig phase with soil.
+  /// Dig runs: the bulk volume of the particles in the bucket (heap included) at the end of the
+  /// first dig phase over the struck bucket volume, count * sphere volume / packing_fraction /
+  /// V_struck (so a filled run at fill_level 0.5 would score 0.5; above 1 is a heaped bucket).
+  /// NaN when the run is not a dig run.
   double fill_factor = std::numeric_limits<double>::quiet_NaN();
+  /// "filled" (particles in the bucket at the first loaded phase), "dig_pile" (a dig run) or
+  /// "none" (no loaded phase: no soil).
+  std::string soil_start = "none";
+  /// Dig runs: the particles in the bed, and the bed's site name.
+  int pile_particle_count = 0;
+  std::string dig_site;
   double max_tilt_violation_rad = 0.0;         ///< psi of the simulated bucket outside the band
   double tilt_violation_integral_rad_s = 0.0;  ///< its time integral
   double tracking_rms_rad = 0.0;               ///< RMS over time and joints of q_ref - q
@@ -159,6 +206,8 @@ struct ExecutionReport {
   double energy_j = 0.0;            ///< integral of sum |tau_i qd_i| [J]
   double min_clearance_m = std::numeric_limits<double>::infinity();
   FailureMode failure = FailureMode::kNone;
+  /// The particles spill and delivered fractions are of: all of the fill, or those scooped in
+  /// a dig run (pile particles left on the terrain are never spill).
   int particle_count = 0;
   double particle_radius_m = 0.0;
   double simulated_time_s = 0.0;  ///< including settling and landing
@@ -170,6 +219,9 @@ struct ParticleFrame {
   double t_s = 0.0;
   std::vector<Eigen::Vector3f> p_W;
   std::vector<uint8_t> state;  ///< ParticleState values
+  /// Particle ids of the entries; empty: 0 .. n-1. Dig runs record the pile particles (state
+  /// kPile) only in the first frame, at the end of the dig and in the final frame.
+  std::vector<int> id;
 };
 enum class ParticleState : uint8_t { kInBucket = 0, kSpilled = 1, kDelivered = 2, kPile = 3 };
 const char* to_string(ParticleState state);
@@ -241,9 +293,10 @@ Trajectory validate_trajectory(const Backhoe& robot, const Trajectory& trajector
 /// The physics world: arm, terrain, truck, obstacles, soil. Exposed so tests can inspect it.
 class SimWorld {
  public:
-  /// Builds the world with the arm at q0 (held by its controller once stepping).
+  /// Builds the world with the arm at q0 (held by its controller once stepping). With a bed,
+  /// the terrain under it is lowered by its depth (see DigBed; spawn_dig_bed fills it).
   SimWorld(const Backhoe& robot, const Scene& scene, const SimSettings& settings,
-           const Eigen::Vector4d& q0);
+           const Eigen::Vector4d& q0, const DigBed* bed = nullptr);
   ~SimWorld();
   SimWorld(const SimWorld&) = delete;
   SimWorld& operator=(const SimWorld&) = delete;
@@ -255,6 +308,9 @@ class SimWorld {
   LinkPoses link_poses_W() const;
   /// Drops `count` particles (0: SoilSettings) into the bucket at its current pose; seeded.
   void fill_bucket(uint64_t seed, int count = 0);
+  /// Drops the bed's particles into its pit (lowest lattice sites above the pit floor first,
+  /// jittered by derive_seed(seed, "sim.dig_bed")); returns how many. Requires a bed.
+  int spawn_dig_bed(uint64_t seed);
   int particle_count() const;
   double particle_radius() const;
   /// Particle centres in W [m].
@@ -292,10 +348,20 @@ class SimWorld {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The bed of a dig run of `trajectory` (joint space, validated) whose first dig phase is `dig`:
+/// at the site named by settings.soil.dig_site, or else the pile or trench nearest (in x-y) to
+/// the lowest point of the bucket tip during the dig phase. Throws std::invalid_argument when the
+/// scene has no such site or the bed would need more than max_bed_particles.
+DigBed dig_bed(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
+               const ExecutionPhase& dig, const SoilSettings& soil);
+
 /// Executes `trajectory` (validated first, see validate_trajectory) on `scene` with `robot`.
 /// Without phases, the whole trajectory is one loaded carry without a band. With a loaded phase,
-/// the bucket is filled at the start of the first loaded phase and the soil settles first.
-/// Same inputs and seed give the same report.
+/// the bucket is filled at the start of the first loaded phase and the soil settles first. A dig
+/// run (settings.soil.start kDigPile and a dig phase) starts with an empty bucket and the bed at
+/// the dig site settled, counts the particles in the bucket at the end of the first dig phase
+/// (fill_factor) and scores spill and delivery of those. Same inputs and seed give the same
+/// report.
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases, const SimSettings& settings,
                         uint64_t seed);

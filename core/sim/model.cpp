@@ -52,6 +52,105 @@ const char* to_string(ParticleState state) {
   return "unknown";
 }
 
+const char* to_string(SoilStart start) {
+  return start == SoilStart::kDigPile ? "dig_pile" : "filled";
+}
+
+SoilStart soil_start_from_string(const std::string& text) {
+  if (text == "filled") return SoilStart::kFilled;
+  if (text == "dig_pile") return SoilStart::kDigPile;
+  throw std::invalid_argument("soil start '" + text + "': expected filled or dig_pile");
+}
+
+bool DigBed::contains(const Eigen::Vector2d& p_xy) const {
+  const Eigen::Vector2d d = p_xy - center_xy;
+  const double u = d.dot(axis_xy), v = d.x() * axis_xy.y() - d.y() * axis_xy.x();
+  return std::abs(u) <= 0.5 * length_m && std::abs(v) <= 0.5 * width_m;
+}
+
+DigBed dig_bed(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
+               const ExecutionPhase& dig, const SoilSettings& soil) {
+  const double r = soil.particle_radius_m;
+  if (!(r > 0.0) || !(soil.packing_fraction > 0.0) || soil.packing_fraction > 0.74 ||
+      !(soil.bed_length_m > 0.0) || !(soil.bed_depth_m > 0.0) ||
+      !(soil.bed_width_margin_m >= 0.0) ||
+      !std::isfinite(soil.bed_length_m + soil.bed_depth_m + soil.bed_width_margin_m)) {
+    throw std::invalid_argument("dig bed: length " + num(soil.bed_length_m) + " m, depth " +
+                                num(soil.bed_depth_m) + " m, width margin " +
+                                num(soil.bed_width_margin_m) + " m, particle radius " + num(r) +
+                                " m, packing " + num(soil.packing_fraction) +
+                                ": expected positive lengths and packing in (0, 0.74]");
+  }
+  // The lowest point of the bucket tip in the dig phase, in W.
+  Eigen::Vector3d lowest(0, 0, std::numeric_limits<double>::infinity());
+  const double t0 = std::max(dig.t_start_s, trajectory.start_time());
+  const double t1 = std::min(dig.t_end_s, trajectory.end_time());
+  for (double t = t0; t <= t1 + 1e-9; t += 0.05) {
+    const Eigen::Vector3d p_W =
+        scene.robot.X_WB * robot.task_pose(Eigen::Vector4d(trajectory.position(t))).p;
+    if (p_W.z() < lowest.z()) lowest = p_W;
+  }
+  const Eigen::Vector2d base_xy = scene.robot.X_WB.translation().head<2>();
+  const auto segment_distance = [](const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                                   const Eigen::Vector2d& b) {
+    const Eigen::Vector2d ab = b - a;
+    const double s =
+        ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0., 1.) : 0.0;
+    return (a + s * ab - p).norm();
+  };
+  DigBed bed;
+  double best = std::numeric_limits<double>::infinity();
+  std::string names;
+  const auto consider = [&](const std::string& name, double distance, const DigBed& candidate) {
+    names += (names.empty() ? "" : ", ") + name;
+    if (!soil.dig_site.empty() ? name == soil.dig_site : distance < best) {
+      best = soil.dig_site.empty() ? distance : -1.0;
+      bed = candidate;
+    }
+  };
+  for (const Pile& pile : scene.terrain.piles) {
+    DigBed b;
+    b.site = pile.name;
+    b.center_xy = pile.center_xy;
+    const Eigen::Vector2d radial = pile.center_xy - base_xy;
+    b.axis_xy = radial.norm() > 1e-9 ? Eigen::Vector2d(radial.normalized()) : Eigen::Vector2d(1, 0);
+    consider(pile.name, (lowest.head<2>() - pile.center_xy).norm(), b);
+  }
+  for (const Trench& trench : scene.terrain.trenches) {
+    DigBed b;
+    b.site = trench.name;
+    Eigen::Vector2d near = trench.start_xy, far = trench.end_xy;
+    if ((near - base_xy).norm() > (far - base_xy).norm()) std::swap(near, far);
+    b.axis_xy = far - near;
+    b.axis_xy =
+        b.axis_xy.norm() > 1e-9 ? Eigen::Vector2d(b.axis_xy.normalized()) : Eigen::Vector2d(1, 0);
+    b.center_xy = far - 0.5 * soil.bed_length_m * b.axis_xy;
+    consider(trench.name, segment_distance(lowest.head<2>(), trench.start_xy, trench.end_xy), b);
+  }
+  if (bed.site.empty()) {
+    throw std::invalid_argument("dig run on scene '" + scene.name + "': " +
+                                (soil.dig_site.empty()
+                                     ? std::string("the scene has no pile or trench to dig")
+                                     : "no pile or trench named '" + soil.dig_site +
+                                           "' (the scene has: " + (names.empty() ? "none" : names) +
+                                           ")"));
+  }
+  const sim_internal::BucketGeometry g = sim_internal::bucket_geometry(robot);
+  bed.length_m = soil.bed_length_m;
+  bed.width_m = 2.0 * g.half_width_outer_m + 2.0 * soil.bed_width_margin_m;
+  bed.depth_m = soil.bed_depth_m;
+  const double sphere_volume = 4.0 / 3.0 * M_PI * r * r * r;
+  bed.particle_count = static_cast<int>(std::lround(soil.packing_fraction * bed.length_m *
+                                                    bed.width_m * bed.depth_m / sphere_volume));
+  if (bed.particle_count > soil.max_bed_particles) {
+    throw std::invalid_argument(
+        "dig bed " + num(bed.length_m) + " x " + num(bed.width_m) + " x " + num(bed.depth_m) +
+        " m of " + num(r) + " m particles needs " + std::to_string(bed.particle_count) +
+        " particles, more than max_bed_particles " + std::to_string(soil.max_bed_particles));
+  }
+  return bed;
+}
+
 Eigen::Vector4d joint_inertias(const Backhoe& robot, const Eigen::Vector4d& q, double payload_kg) {
   const LinkPoses X = robot.forward_kinematics(q);
   Eigen::Vector4d inertia = Eigen::Vector4d::Zero();

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "core/scene/scene_mesh.h"
 #include "core/scene/seed.h"
@@ -86,9 +87,36 @@ struct SimWorld::Impl {
   std::vector<float> heights;
   std::vector<std::unique_ptr<btRigidBody>> statics;
   std::vector<std::string> static_names;  // user index of a static body -> scene object name
+  std::optional<DigBed> bed;
+  Heightfield terrain_hf;  // as built (the bed's pit cut in)
   std::unique_ptr<btSphereShape> particle_shape;
   std::vector<std::unique_ptr<btRigidBody>> particles;
   double particle_radius = 0.0;
+
+  void add_particle(const Eigen::Vector3d& p_W, double mass) {
+    const SoilSettings& soil = settings.soil;
+    if (!particle_shape) {
+      particle_radius = soil.particle_radius_m;
+      particle_shape = std::make_unique<btSphereShape>(static_cast<btScalar>(particle_radius));
+    }
+    btVector3 inertia(0, 0, 0);
+    particle_shape->calculateLocalInertia(static_cast<btScalar>(mass), inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(static_cast<btScalar>(mass), nullptr,
+                                                  particle_shape.get(), inertia);
+    btTransform X = btTransform::getIdentity();
+    X.setOrigin(bt(p_W));
+    info.m_startWorldTransform = X;
+    info.m_friction = static_cast<btScalar>(soil.friction);
+    info.m_rollingFriction = static_cast<btScalar>(soil.rolling_friction);
+    info.m_spinningFriction = static_cast<btScalar>(soil.spinning_friction);
+    info.m_restitution = static_cast<btScalar>(soil.restitution);
+    auto body = std::make_unique<btRigidBody>(info);
+    if (!settings.sleeping) body->setActivationState(DISABLE_DEACTIVATION);
+    body->setUserIndex(1000000 + static_cast<int>(particles.size()));
+    world.addRigidBody(body.get(), kGroupSoil,
+                       kGroupArm | kGroupTerrain | kGroupStatic | kGroupSoil);
+    particles.push_back(std::move(body));
+  }
 
   Impl(const Backhoe& r, const Scene& s, const SimSettings& st)
       : robot(r), scene(s), settings(st), bucket(sim_internal::bucket_geometry(r)) {}
@@ -125,7 +153,18 @@ struct SimWorld::Impl {
   }
 
   void build_terrain() {
-    const Heightfield hf = scene.terrain.sample();
+    Heightfield hf = scene.terrain.sample();
+    if (bed) {
+      // The pit of the dig bed: grid nodes inside its rectangle lowered by its depth (the walls
+      // slope over one grid cell).
+      for (int iy = 0; iy < hf.ny; ++iy) {
+        for (int ix = 0; ix < hf.nx; ++ix) {
+          const Eigen::Vector2d p = hf.origin_xy + hf.resolution_m * Eigen::Vector2d(ix, iy);
+          if (bed->contains(p)) hf.heights[static_cast<size_t>(iy) * hf.nx + ix] -= bed->depth_m;
+        }
+      }
+    }
+    terrain_hf = hf;
     heights.assign(hf.heights.begin(), hf.heights.end());
     const auto [lo, hi] = std::minmax_element(heights.begin(), heights.end());
     // Bullet centres the heightfield's bounds on its origin; a flat field still needs a height.
@@ -283,8 +322,9 @@ struct SimWorld::Impl {
 };
 
 SimWorld::SimWorld(const Backhoe& robot, const Scene& scene, const SimSettings& settings,
-                   const Eigen::Vector4d& q0)
+                   const Eigen::Vector4d& q0, const DigBed* bed)
     : impl_(std::make_unique<Impl>(robot, scene, settings)) {
+  if (bed) impl_->bed = *bed;
   if (!(settings.time_step_s > 0.0) || settings.time_step_s > 0.05) {
     throw std::invalid_argument("time step " + std::to_string(settings.time_step_s) +
                                 " s: expected (0, 0.05]");
@@ -383,30 +423,50 @@ void SimWorld::fill_bucket(uint64_t seed, int count) {
                                 std::to_string(r) + " m do not fit in the bucket (room for " +
                                 std::to_string(candidates.size()) + ")");
   }
-  w.particle_radius = r;
-  w.particle_shape = std::make_unique<btSphereShape>(static_cast<btScalar>(r));
-  btVector3 inertia(0, 0, 0);
-  w.particle_shape->calculateLocalInertia(static_cast<btScalar>(mass), inertia);
   Jitter jitter(derive_seed(seed, "sim.soil"));
   for (int i = 0; i < count; ++i) {
     Eigen::Vector3d p = candidates[i].second;
     for (int a = 0; a < 3; ++a) p(a) += 0.004 * jitter.next();
-    btRigidBody::btRigidBodyConstructionInfo info(static_cast<btScalar>(mass), nullptr,
-                                                  w.particle_shape.get(), inertia);
-    btTransform X = btTransform::getIdentity();
-    X.setOrigin(bt(p));
-    info.m_startWorldTransform = X;
-    info.m_friction = static_cast<btScalar>(soil.friction);
-    info.m_rollingFriction = static_cast<btScalar>(soil.rolling_friction);
-    info.m_spinningFriction = static_cast<btScalar>(soil.spinning_friction);
-    info.m_restitution = static_cast<btScalar>(soil.restitution);
-    auto body = std::make_unique<btRigidBody>(info);
-    if (!w.settings.sleeping) body->setActivationState(DISABLE_DEACTIVATION);
-    body->setUserIndex(1000000 + i);
-    w.world.addRigidBody(body.get(), kGroupSoil,
-                         kGroupArm | kGroupTerrain | kGroupStatic | kGroupSoil);
-    w.particles.push_back(std::move(body));
+    w.add_particle(p, mass);
   }
+}
+
+int SimWorld::spawn_dig_bed(uint64_t seed) {
+  Impl& w = *impl_;
+  if (!w.bed) throw std::logic_error("SimWorld::spawn_dig_bed: the world was built without a bed");
+  const DigBed& bed = *w.bed;
+  const SoilSettings& soil = w.settings.soil;
+  const double r = soil.particle_radius_m;
+  const double sphere_volume = 4.0 / 3.0 * M_PI * r * r * r;
+  const double mass = soil.bulk_density_kg_m3 * sphere_volume / soil.packing_fraction;
+  // Candidate centres on a cubic lattice over the pit, clear of its walls, in columns from the
+  // pit floor up; ranked by height above the floor so the pit fills evenly along its slope.
+  const double d = 2.0 * r + 0.01;
+  const Eigen::Vector2d u = bed.axis_xy, v(-bed.axis_xy.y(), bed.axis_xy.x());
+  // The walls slope over one grid cell: the lattice keeps a cell and a radius away from them.
+  const double wall = w.terrain_hf.resolution_m + r;
+  std::vector<std::pair<double, Eigen::Vector3d>> candidates;
+  const int layers = static_cast<int>(std::ceil(2.5 * bed.depth_m / d)) + 2;
+  for (double a = -0.5 * bed.length_m + wall; a <= 0.5 * bed.length_m - wall + 1e-9; a += d) {
+    for (double b = -0.5 * bed.width_m + wall; b <= 0.5 * bed.width_m - wall + 1e-9; b += d) {
+      const Eigen::Vector2d p = bed.center_xy + a * u + b * v;
+      const double floor = w.terrain_hf.height_at(p.x(), p.y());
+      for (int k = 0; k < layers; ++k) {
+        const double above = r + 0.01 + k * d;
+        candidates.emplace_back(above, Eigen::Vector3d(p.x(), p.y(), floor + above));
+      }
+    }
+  }
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  const int count = std::min<int>(bed.particle_count, static_cast<int>(candidates.size()));
+  Jitter jitter(derive_seed(seed, "sim.dig_bed"));
+  for (int i = 0; i < count; ++i) {
+    Eigen::Vector3d p = candidates[i].second;
+    for (int a = 0; a < 3; ++a) p(a) += 0.004 * jitter.next();
+    w.add_particle(p, mass);
+  }
+  return count;
 }
 
 int SimWorld::remove_particles_outside_bucket() {

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "bench/execute_command.h"
+#include "bench/run_trial.h"
 
 namespace backhoe {
 namespace {
@@ -96,6 +97,47 @@ TEST(ExecuteCommand, WritesTheReportAndRecords) {
   std::ifstream executed(dir / "out" / "executed.csv");
   std::getline(executed, line);
   EXPECT_THAT(line, HasSubstr("t,swing,boom,stick,bucket"));
+}
+
+TEST(ExecuteCommand, RepeatsTheInRunExecutionOfATrialExactly) {
+  // `execute --phases result.json` on a trial's saved trajectory gives the in-run execution
+  // report, field for field: the trial's seed, settings and perturbed scene are taken from its
+  // result.json (the trajectory CSV round-trips at 17 digits).
+  const fs::path dir = temp_dir("repeat");
+  RunOptions run;
+  run.scene_file = std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml";
+  run.planner = "interpolation";
+  run.seed = 3;
+  run.out_dir = (dir / "trial").string();
+  run.export_failures = false;
+  run.perturbation.truck = {PerturbationDistribution::kGaussian, 0.15, 3.0 * M_PI / 180.0, 0.0};
+  run.perturbation.pile = {PerturbationDistribution::kUniform, 0.3, 0.0, 0.1};
+  ASSERT_TRUE(run_trial(run).solved);
+  std::ifstream result_in(dir / "trial" / "result.json");
+  const nlohmann::json result = nlohmann::json::parse(result_in);
+  ASSERT_TRUE(result.contains("execution"));
+  ASSERT_FALSE(result["perturbation"].empty());
+
+  ExecuteOptions o = options_for(dir / "trial" / "trajectory.csv", dir / "out");
+  o.phases_file = (dir / "trial" / "result.json").string();
+  std::ostringstream log;
+  ASSERT_EQ(run_execute(o, log), 0);
+  std::ifstream in(dir / "out" / "execution.json");
+  nlohmann::json repeated = nlohmann::json::parse(in);
+  nlohmann::json in_run = result["execution"];
+  for (nlohmann::json* j : {&repeated, &in_run}) {
+    for (const char* key : {"wall_time_s", "scene", "trajectory"}) j->erase(key);
+  }
+  EXPECT_EQ(repeated, in_run) << "repeated " << repeated.dump(1) << "\nin run " << in_run.dump(1);
+  // The unperturbed scene is not the trial's: named, nothing written.
+  nlohmann::json edited = result;
+  edited["perturbation"]["truck dx"] = 0.5;
+  std::ofstream(dir / "edited.json") << edited.dump();
+  o.phases_file = (dir / "edited.json").string();
+  o.out_dir = (dir / "out2").string();
+  EXPECT_THAT([&] { run_execute(o, log); }, ::testing::ThrowsMessage<std::invalid_argument>(AllOf(
+                                                HasSubstr("edited.json"), HasSubstr("truck dx"))));
+  EXPECT_FALSE(fs::exists(dir / "out2"));
 }
 
 }  // namespace
