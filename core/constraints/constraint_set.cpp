@@ -145,9 +145,10 @@ std::vector<ConstraintEvaluation> evaluate(const ConstraintSet& constraints, con
       }
       return g;
     });
-    const double a_max = constraints.joint_acceleration_limit_rad_s2;
+    const Eigen::Vector4d a_max =
+        robot.acceleration_limits(constraints.joint_acceleration_limit_rad_s2);
     add("joint_acceleration_limits", "rad/s^2",
-        [&, a_max](int i) { return ydds.row(i).cwiseAbs().maxCoeff() - a_max; });
+        [&, a_max](int i) { return (ydds.row(i).cwiseAbs().transpose() - a_max).maxCoeff(); });
   }
   if (constraints.bucket_angle) {
     const BucketAngleBand band = *constraints.bucket_angle;

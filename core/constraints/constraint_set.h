@@ -41,8 +41,8 @@ struct ConstraintSet {
   std::optional<BucketAngleBand> bucket_angle;
   double min_clearance_m = 0.0;  ///< 0: no clearance constraint
   std::vector<NoGoZone> no_go_zones;
-  /// Joint position and velocity limits come from the robot; hydraulic joints have no
-  /// acceleration limit in the URDF, so it is a setting here [rad/s^2].
+  /// Joint position, velocity and acceleration limits come from the robot; the acceleration
+  /// limits are capped at joint_acceleration_limit_rad_s2 (see Backhoe::acceleration_limits).
   bool joint_limits = true;
   double joint_acceleration_limit_rad_s2 = 1.0;
   /// Names of the scene constraints this set was built from, in order.

@@ -193,11 +193,9 @@ Trajectory time_parameterize(const std::vector<Eigen::Vector4d>& waypoints, cons
   require(settings.acceleration_limit_rad_s2 > 0,
           "acceleration limit must be positive, got " +
               std::to_string(settings.acceleration_limit_rad_s2));
-  Eigen::VectorXd vmax(kNumJoints), amax(kNumJoints);
-  for (int j = 0; j < kNumJoints; ++j) {
-    vmax(j) = robot.limits()[j].velocity_rad_s;
-    amax(j) = settings.acceleration_limit_rad_s2;
-  }
+  Eigen::VectorXd vmax(kNumJoints);
+  for (int j = 0; j < kNumJoints; ++j) vmax(j) = robot.limits()[j].velocity_rad_s;
+  const Eigen::VectorXd amax = robot.acceleration_limits(settings.acceleration_limit_rad_s2);
   std::vector<Eigen::VectorXd> pts(waypoints.begin(), waypoints.end());
   return time_parameterize_path(pts, vmax, amax, settings);
 }

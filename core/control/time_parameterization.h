@@ -19,8 +19,9 @@
 namespace backhoe {
 
 struct TimeParameterizationSettings {
-  /// Joint acceleration limit [rad/s^2], the same for every joint (the URDF has none; hydraulic
-  /// joints manage about 0.5 to 1.5 rad/s^2).
+  /// Cap on the joint acceleration limits [rad/s^2]: time_parameterize() uses each joint's URDF
+  /// `acceleration` limit, at most this (and this for a joint without one; hydraulic joints
+  /// manage about 0.5 to 1.5 rad/s^2, a loaded swing less: see scenes/robots/backhoe.urdf).
   double acceleration_limit_rad_s2 = 1.0;
   /// Fraction of the URDF velocity limits used, in (0, 1].
   double velocity_scale = 1.0;
@@ -41,7 +42,7 @@ Trajectory time_parameterize_path(const std::vector<Eigen::VectorXd>& waypoints,
                                   const TimeParameterizationSettings& settings = {});
 
 /// The same for a backhoe joint path, with the URDF velocity limits (times velocity_scale) and
-/// settings.acceleration_limit_rad_s2 for every joint.
+/// robot.acceleration_limits(settings.acceleration_limit_rad_s2).
 Trajectory time_parameterize(const std::vector<Eigen::Vector4d>& waypoints, const Backhoe& robot,
                              const TimeParameterizationSettings& settings = {});
 

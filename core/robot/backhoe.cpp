@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -117,6 +118,11 @@ std::mutex& console_mutex() {
 struct XmlLines {
   std::map<std::string, int> joint;
   std::map<std::string, int> link;
+  std::map<std::string, double> acceleration;  ///< <limit acceleration="..."> per joint
+  double acceleration_of(const std::string& name) const {
+    auto it = acceleration.find(name);
+    return it == acceleration.end() ? 0.0 : it->second;
+  }
   int of_joint(const std::string& name) const {
     auto it = joint.find(name);
     return it == joint.end() ? 0 : it->second;
@@ -158,6 +164,17 @@ XmlLines scan_xml(const std::string& xml, const std::string& source) {
            std::string("joint '") + name + "' (type " + type_str +
                ") has no <limit> element; expected <limit lower=\"...\" upper=\"...\" "
                "velocity=\"...\" effort=\"...\"/> in radians and rad/s");
+    }
+    const TiXmlElement* limit = e->FirstChildElement("limit");
+    if (const char* acc = limit ? limit->Attribute("acceleration") : nullptr) {
+      char* end = nullptr;
+      const double a = std::strtod(acc, &end);
+      if (end == acc || *end != '\0' || !std::isfinite(a) || !(a > 0.0)) {
+        fail(source, limit->Row(),
+             std::string("joint '") + name + "' has acceleration limit \"" + acc +
+                 "\"; expected a number > 0 [rad/s^2]");
+      }
+      lines.acceleration.emplace(name, a);
     }
   }
   return lines;
@@ -354,7 +371,8 @@ Backhoe Backhoe::from_urdf_string(const std::string& xml, const std::string& sou
     if (!(axis.norm() > 1e-12)) fail(src, line, "joint '" + j->name + "' has a zero axis");
 
     robot.joint_names_[k] = j->name;
-    robot.limits_[k] = JointLimits{lim.lower, lim.upper, lim.velocity, lim.effort};
+    robot.limits_[k] =
+        JointLimits{lim.lower, lim.upper, lim.velocity, lim.effort, lines.acceleration_of(j->name)};
     const urdf::LinkConstSharedPtr previous = k == 0 ? root : child_of(moving[k - 1]);
     robot.joints_[k].X_PJ =
         pose_in_ancestor(previous, parent_of(j)) * to_isometry(j->parent_to_joint_origin_transform);
@@ -560,6 +578,15 @@ void Backhoe::compute_planar_model() {
 
 // ---------------------------------------------------------------------------------------------
 // Queries
+
+Eigen::Vector4d Backhoe::acceleration_limits(double cap_rad_s2) const {
+  Eigen::Vector4d a;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double given = limits_[j].acceleration_rad_s2;
+    a(j) = given > 0.0 ? std::min(given, cap_rad_s2) : cap_rad_s2;
+  }
+  return a;
+}
 
 bool Backhoe::within_limits(const Eigen::Vector4d& q, double tol_rad) const {
   for (int i = 0; i < kNumJoints; ++i) {

@@ -42,6 +42,9 @@ struct JointLimits {
   double upper_rad = 0.0;
   double velocity_rad_s = 0.0;
   double effort_nm = 0.0;
+  /// The `acceleration` attribute of <limit> [rad/s^2], our extension (URDF has none; urdfdom
+  /// ignores the attribute): what the joint's drive can give the loaded arm. 0 = not given.
+  double acceleration_rad_s2 = 0.0;
 };
 
 /// The link frames FK reports, in this order. kBucketTip is the fixed `bucket_tip` frame.
@@ -122,6 +125,9 @@ class Backhoe {
   /// URDF names of the joints: swing, boom, stick, bucket.
   const std::array<std::string, kNumJoints>& joint_names() const { return joint_names_; }
   const std::array<JointLimits, kNumJoints>& limits() const { return limits_; }
+  /// Per-joint acceleration limits [rad/s^2]: each joint's URDF `acceleration` limit, capped at
+  /// `cap_rad_s2` (a planner's setting); `cap_rad_s2` for joints without one.
+  Eigen::Vector4d acceleration_limits(double cap_rad_s2) const;
   const std::array<LinkInertial, kNumLinks>& inertials() const { return inertials_; }
   /// Collision primitives of every link (the bucket has several: floor, back, side plates).
   const std::vector<LinkShape>& collision_shapes() const { return shapes_; }

@@ -130,11 +130,12 @@ DmpRollout roll_out_skill(const PlanningProblem& problem, const DmpSkill& skill,
           out.rate_ratio, std::abs(out.qs[i](j) - out.qs[i - 1](j)) / h / limits[j].velocity_rad_s);
     }
   }
+  const Eigen::Vector4d amax = robot.acceleration_limits(settings.acceleration_limit_rad_s2);
   for (size_t i = 1; i + 1 < out.qs.size(); ++i) {
     const double h0 = out.ts[i] - out.ts[i - 1], h1 = out.ts[i + 1] - out.ts[i];
     const Eigen::Vector4d acc =
         2.0 * ((out.qs[i + 1] - out.qs[i]) / h1 - (out.qs[i] - out.qs[i - 1]) / h0) / (h0 + h1);
-    out.accel_peak = std::max(out.accel_peak, acc.cwiseAbs().maxCoeff());
+    out.accel_ratio = std::max(out.accel_ratio, acc.cwiseAbs().cwiseQuotient(amax).maxCoeff());
   }
   return out;
 }
@@ -160,7 +161,7 @@ DmpPlanner::DmpPlanner(std::string name, DmpSettings settings)
   params_.declare_double("speed_fraction", &settings_.speed_fraction, 0.05, 1.0,
                          "fastest joint's rate as a fraction of its limit (sets tau)");
   params_.declare_double("acceleration_limit", &settings_.acceleration_limit_rad_s2, 0.01, 100.0,
-                         "joint acceleration limit used for timing [rad/s^2]");
+                         "cap on the URDF joint acceleration limits used for timing [rad/s^2]");
   params_.declare_double("min_duration", &settings_.min_duration_s, 0.1, 60.0,
                          "shortest phase duration [s]");
   params_.declare_double("check_resolution", &settings_.check_resolution_rad, 1e-4, 0.5,
@@ -298,9 +299,8 @@ PlanResult DmpPlanner::solve(const PlanningProblem& problem) {
     total_steps += best_rollout.steps;
     if (best_rollout.status != PlannerStatus::kExactSolution) break;
     // Rates scale with 1/tau, accelerations with 1/tau^2.
-    const double ratio =
-        std::max(best_rollout.rate_ratio / settings_.speed_fraction,
-                 std::sqrt(best_rollout.accel_peak / settings_.acceleration_limit_rad_s2));
+    const double ratio = std::max(best_rollout.rate_ratio / settings_.speed_fraction,
+                                  std::sqrt(best_rollout.accel_ratio));
     if (ratio <= 1.0 && (ratio >= 0.8 || tau <= settings_.min_duration_s)) break;
     const double next =
         std::max(settings_.min_duration_s, tau * ratio * (ratio > 1.0 ? 1.02 : 1.0));

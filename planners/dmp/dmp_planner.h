@@ -46,7 +46,7 @@ struct DmpSettings {
   double integration_dt_s = 1e-3;          ///< rollout at 1 kHz
   double sample_dt_s = 0.02;               ///< output path sample period
   double speed_fraction = 0.9;             ///< fastest joint at this fraction of its rate limit
-  double acceleration_limit_rad_s2 = 1.0;  ///< timing: peak joint acceleration at most this
+  double acceleration_limit_rad_s2 = 1.0;  ///< timing: cap on the URDF joint acceleration limits
   double min_duration_s = 1.0;
   double check_resolution_rad = 0.01;  ///< joint step of the path check
   bool validate = true;
@@ -89,7 +89,7 @@ struct DmpRollout {
   std::vector<Eigen::Vector4d> qs;  ///< joints at ts [rad]; qs[0] = problem.start.q
   uint64_t steps = 0;               ///< integration steps
   double rate_ratio = 0.0;          ///< peak |qd_j| / velocity limit_j over joints and samples
-  double accel_peak = 0.0;          ///< peak |qdd_j| [rad/s^2] over joints and samples
+  double accel_ratio = 0.0;         ///< peak |qdd_j| / acceleration limit_j over joints and samples
 };
 
 /// Rolls `skill` out from x0 to g (DMP coordinates of settings.space) with duration tau [s];

@@ -55,7 +55,7 @@ InterpolationPlanner::InterpolationPlanner() {
   params_.declare_double("min_segment_time", &settings_.min_segment_time_s, 0.0, 60.0,
                          "shortest duration of one way-point segment [s]");
   params_.declare_double("acceleration_limit", &settings_.acceleration_limit_rad_s2, 0.01, 100.0,
-                         "joint acceleration limit used for timing [rad/s^2]");
+                         "cap on the URDF joint acceleration limits used for timing [rad/s^2]");
   params_.declare_double("check_resolution", &settings_.check_resolution_rad, 1e-4, 0.5,
                          "largest joint step between collision checks along the path [rad]");
   params_.declare_bool("validate", &settings_.validate,
@@ -104,6 +104,7 @@ PlanResult InterpolationPlanner::solve(const PlanningProblem& problem) {
   std::vector<double> ts{0.0};
   std::vector<Eigen::Vector4d> qs{problem.start.q};
   const auto& limits = robot.limits();
+  const Eigen::Vector4d amax = robot.acceleration_limits(settings_.acceleration_limit_rad_s2);
   for (size_t seg = 0; seg + 1 < waypoints.size(); ++seg) {
     const Waypoint& a = waypoints[seg];
     const Waypoint& b = waypoints[seg + 1];
@@ -112,8 +113,7 @@ PlanResult InterpolationPlanner::solve(const PlanningProblem& problem) {
     for (int j = 0; j < kNumJoints; ++j) {
       const double delta = std::abs(b.q(j) - a.q(j));
       duration = std::max(duration, 1.875 * delta / limits[j].velocity_rad_s);
-      duration =
-          std::max(duration, std::sqrt(5.7735 * delta / settings_.acceleration_limit_rad_s2));
+      duration = std::max(duration, std::sqrt(5.7735 * delta / amax(j)));
     }
     // The joint path of a task-space segment is not itself minimum-jerk: sample, measure the
     // joint rates, and stretch the segment until they are within limits.
@@ -165,8 +165,7 @@ PlanResult InterpolationPlanner::solve(const PlanningProblem& problem) {
       for (int j = 0; j < kNumJoints; ++j) {
         stretch =
             std::max(stretch, rates.yds().col(j).cwiseAbs().maxCoeff() / limits[j].velocity_rad_s);
-        stretch = std::max(stretch, std::sqrt(rates.ydds().col(j).cwiseAbs().maxCoeff() /
-                                              settings_.acceleration_limit_rad_s2));
+        stretch = std::max(stretch, std::sqrt(rates.ydds().col(j).cwiseAbs().maxCoeff() / amax(j)));
       }
       if (stretch <= 1.0) break;
       duration *= std::min(stretch * 1.02, 4.0);

@@ -29,6 +29,15 @@
   arm at full reach with margin (boom: ~200 kN m of gravity torque at the carry pose, loaded).
   <dynamics damping> is viscous joint damping [N m s / rad] (oil flow losses in lines and
   valves), about 10% of each joint's torque limit at its rate limit; no Coulomb friction.
+  The `acceleration` attribute of <limit> [rad/s^2] is backhoe-bench's extension (urdfdom ignores
+  it): the joint acceleration every planner's time parameterisation respects, so the drives can
+  actually follow the planned motion. It is what the torque left over after gravity and damping
+  gives the loaded arm at its largest inertia about the joint (the harness's soil payload: half
+  the struck 0.87 m^3 at 1,700 kg/m^3, ~740 kg, at the bucket's centre):
+    swing  70 kN m over up to ~2.0e5 kg m^2 (arm stretched, loaded)      -> 0.35, limit 0.25;
+    boom   ~100 kN m left after ~200 kN m of gravity over ~1.9e5 kg m^2  -> 0.53, limit 0.4;
+    stick and bucket have torque to spare (>2 rad/s^2): limit 1.0, the usual hydraulic rate.
+  tests/sim/sim_test.cpp checks these against the harness's inertia model.
 -->
 <robot name="backhoe_20t">
 
@@ -53,7 +62,7 @@
     <origin xyz="0 0 1" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
     <!-- +-180 deg, kept just inside (-pi, pi] -->
-    <limit lower="-3.14159" upper="3.14159" effort="70000" velocity="0.9"/>
+    <limit lower="-3.14159" upper="3.14159" effort="70000" velocity="0.9" acceleration="0.25"/>
     <dynamics damping="8000" friction="0"/>
   </joint>
 
@@ -85,7 +94,7 @@
     <origin xyz="0.2 0 1" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <!-- -20 .. 55 deg -->
-    <limit lower="-0.3490658503988659" upper="0.9599310885968813" effort="300000" velocity="0.5"/>
+    <limit lower="-0.3490658503988659" upper="0.9599310885968813" effort="300000" velocity="0.5" acceleration="0.4"/>
     <dynamics damping="60000" friction="0"/>
   </joint>
 
@@ -116,7 +125,7 @@
     <origin xyz="5.7 0 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <!-- 45 .. 145 deg -->
-    <limit lower="0.7853981633974483" upper="2.5307274153917776" effort="150000" velocity="0.6"/>
+    <limit lower="0.7853981633974483" upper="2.5307274153917776" effort="150000" velocity="0.6" acceleration="1.0"/>
     <dynamics damping="25000" friction="0"/>
   </joint>
 
@@ -144,7 +153,7 @@
     <origin xyz="2.9 0 0" rpy="0 1.5707963267948966 0"/>
     <axis xyz="0 1 0"/>
     <!-- -70 .. 80 deg -->
-    <limit lower="-1.2217304763960306" upper="1.3962634015954636" effort="80000" velocity="0.9"/>
+    <limit lower="-1.2217304763960306" upper="1.3962634015954636" effort="80000" velocity="0.9" acceleration="1.0"/>
     <dynamics damping="9000" friction="0"/>
   </joint>
 

@@ -82,10 +82,15 @@ TEST_F(Constraints, JointRateAndAccelerationLimits) {
   EXPECT_NEAR(vel.first_violation_time_s, 1.0, 1e-12);
   EXPECT_NEAR(vel.violation_integral, 0.5 * v_max, 1e-12);
   const ConstraintEvaluation& acc = find(all, "joint_acceleration_limits");
+  // The stick's limit is the 1.0 cap; at rest the margin is set by the lowest limit (the swing's
+  // URDF 0.25): margin -a, 2, -a at t = 0, 0.5, 2; two triangles of height 2.
+  EXPECT_DOUBLE_EQ(robot_.acceleration_limits(1.0)(2), 1.0);
+  const double a = robot_.acceleration_limits(1.0).minCoeff();
+  EXPECT_DOUBLE_EQ(a, 0.25);
   EXPECT_NEAR(acc.max_violation, 2.0, 1e-12);  // |-3| - 1
-  // Margin -1, 2, -1 at t = 0, 0.5, 2: crossings at 1/6 and 1.0; two triangles of height 2.
-  EXPECT_NEAR(acc.first_violation_time_s, 0.5 / 3.0, 1e-12);
-  EXPECT_NEAR(acc.violation_integral, 0.5 * 2.0 * (0.5 - 0.5 / 3.0) + 0.5 * 2.0 * 1.0, 1e-12);
+  const double t_in = 0.5 * a / (2.0 + a), t_out = 0.5 + 1.5 * 2.0 / (2.0 + a);
+  EXPECT_NEAR(acc.first_violation_time_s, t_in, 1e-12);
+  EXPECT_NEAR(acc.violation_integral, 0.5 * 2.0 * (t_out - t_in), 1e-12);
   const ConstraintEvaluation& pos = find(all, "joint_position_limits");
   EXPECT_FALSE(pos.violated());
   EXPECT_TRUE(std::isnan(pos.first_violation_time_s));

@@ -122,11 +122,17 @@ TEST(TimeParameterization, BackhoePathUsesTheUrdfVelocityLimits) {
   TimeParameterizationSettings settings;
   settings.acceleration_limit_rad_s2 = 0.7;
   const Trajectory traj = time_parameterize(path, robot, settings);
-  Eigen::VectorXd vmax(4), amax = Eigen::VectorXd::Constant(4, 0.7);
+  Eigen::VectorXd vmax(4), amax = robot.acceleration_limits(0.7);
   for (int j = 0; j < 4; ++j) vmax(j) = robot.limits()[j].velocity_rad_s;
+  // The URDF's swing (0.25) and boom (0.4) limits apply; the 0.7 cap for stick and bucket.
+  EXPECT_DOUBLE_EQ(amax(0), 0.25);
+  EXPECT_DOUBLE_EQ(amax(1), 0.4);
+  EXPECT_DOUBLE_EQ(amax(2), 0.7);
+  EXPECT_DOUBLE_EQ(amax(3), 0.7);
   const LimitRatios r = limit_ratios(traj, vmax, amax);
   EXPECT_LE(r.velocity, 1.0 + 1e-9);
   EXPECT_LE(r.acceleration, 1.0 + 1e-9);
+  EXPECT_GT(traj.ydds().col(0).cwiseAbs().maxCoeff(), 0.99 * 0.25) << "the swing uses its limit";
   EXPECT_LE(limit_ratios(traj.resample(0.005), vmax, amax).velocity, 1.0 + 1e-6);
   EXPECT_GT(r.velocity, 0.99) << "the long swing reaches the swing rate limit";
   settings.velocity_scale = 0.0;

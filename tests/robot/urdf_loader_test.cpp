@@ -82,6 +82,11 @@ TEST(ShippedRobots, BigBackhoeLoads) {
                      {"boom", -20, 55, 0.5, 300000},
                      {"stick", 45, 145, 0.6, 150000},
                      {"bucket", -70, 80, 0.9, 80000}}});
+  // The acceleration limits (backhoe-bench's <limit acceleration> attribute), capped per use.
+  EXPECT_DOUBLE_EQ(r.limits()[0].acceleration_rad_s2, 0.25);
+  EXPECT_DOUBLE_EQ(r.limits()[1].acceleration_rad_s2, 0.4);
+  EXPECT_TRUE(r.acceleration_limits(0.7).isApprox(Eigen::Vector4d(0.25, 0.4, 0.7, 0.7)));
+  EXPECT_TRUE(r.acceleration_limits(0.1).isApprox(Eigen::Vector4d::Constant(0.1)));
   // Exact radians where the file gives them to full precision.
   EXPECT_DOUBLE_EQ(r.limits()[1].lower_rad, deg(-20));
   EXPECT_DOUBLE_EQ(r.limits()[2].upper_rad, deg(145));
@@ -216,6 +221,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadUrdf{"missing_limit.urdf", {"joint 'boom'", "no <limit> element"}},
         BadUrdf{"inverted_limits.urdf", {"joint 'bucket'", "lower limit 1.4 rad", ">= upper"}},
         BadUrdf{"zero_velocity.urdf", {"joint 'stick'", "velocity limit 0 rad/s"}},
+        BadUrdf{"bad_acceleration.urdf",
+                {"joint 'boom'", "acceleration limit \"-0.4\"", "a number > 0 [rad/s^2]"}},
         BadUrdf{"tilted_swing.urdf", {"joint 'swing'", "vertical"}},
         BadUrdf{"tilted_boom.urdf", {"joint 'boom'", "not horizontal"}},
         BadUrdf{"nonparallel_axes.urdf", {"joint 'stick'", "not parallel to the boom axis"}},

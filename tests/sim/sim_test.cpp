@@ -100,6 +100,54 @@ TEST(SimModel, GainsFromPolePlacementArePositiveAndScaleWithInertia) {
   EXPECT_NEAR(bucket_struck_volume(robot), 0.866, 0.01);
 }
 
+TEST(SimModel, UrdfAccelerationLimitsAreWithinTheDrives) {
+  // Every planner times its motion to the URDF's <limit acceleration>; the drives must be able
+  // to give the loaded arm that acceleration anywhere in the joint range, on top of gravity
+  // (the arm's, and the payload's at the tip radius, an upper bound of its lever arm).
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const SoilSettings soil;
+  const double payload_kg = soil.bulk_density_kg_m3 * soil.fill_level * bucket_struck_volume(robot);
+  const Eigen::Vector4d a = robot.acceleration_limits(1.0);
+  const auto& lim = robot.limits();
+  double worst_ratio = 0.0;
+  int worst_joint = -1;
+  for (int ib = 0; ib <= 8; ++ib) {
+    for (int is = 0; is <= 8; ++is) {
+      for (int ik = 0; ik <= 8; ++ik) {
+        Eigen::Vector4d q;
+        q(0) = 0.0;
+        q(1) = lim[1].lower_rad + ib / 8.0 * (lim[1].upper_rad - lim[1].lower_rad);
+        q(2) = lim[2].lower_rad + is / 8.0 * (lim[2].upper_rad - lim[2].lower_rad);
+        q(3) = lim[3].lower_rad + ik / 8.0 * (lim[3].upper_rad - lim[3].lower_rad);
+        const Eigen::Vector4d J = joint_inertias(robot, q, payload_kg);
+        const Eigen::Vector4d g = gravity_torques(robot, scene.robot.X_WB, q);
+        const double reach = robot.task_pose(q).p.head<2>().norm();
+        for (int j = 0; j < 4; ++j) {
+          const double payload_torque = j == 0 ? 0.0 : payload_kg * 9.81 * reach;
+          const double ratio = (J(j) * a(j) + std::abs(g(j)) + payload_torque) / lim[j].effort_nm;
+          if (j != 1 && ratio > worst_ratio) {
+            worst_ratio = ratio;
+            worst_joint = j;
+          }
+          if (j == 0) {
+            EXPECT_LE(J(0) * a(0), 0.8 * lim[0].effort_nm) << q.transpose();
+          }
+          // The boom holds the loaded arm at full reach only with little to spare: its limit
+          // leaves the acceleration term at most a third of the drive.
+          if (j == 1) {
+            EXPECT_LE(J(1) * a(1), lim[1].effort_nm / 3.0) << q.transpose();
+          }
+        }
+      }
+    }
+  }
+  EXPECT_LE(worst_ratio, 1.0) << "joint " << worst_joint;
+  // The swing limit is not needlessly low: it uses at least half the swing torque somewhere.
+  EXPECT_GT(joint_inertias(robot, Eigen::Vector4d(0, 0.0, 0.8, 0.0), payload_kg)(0) * a(0),
+            0.5 * lim[0].effort_nm);
+}
+
 TEST(SimModel, GravityTorquesHoldTheArmInBullet) {
   // Feedforward alone (no PID) must nearly hold the unloaded arm: the model and Bullet agree.
   const Backhoe robot = testing::shipped_backhoe();
