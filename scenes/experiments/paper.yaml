@@ -3,13 +3,14 @@
 # baselines it argues against, unconstrained and with the bucket-angle band enforced, and the
 # way-point interpolation baseline, on the three shipped scenes. Each seed also draws a small
 # MotionBenchMaker-style variation of the truck, pile and obstacle poses (the same draw for
-# every planner, so the comparison is paired). Planned on the exact scene and on the octree
-# the perception pipeline builds from one frame of the sensor rig. `bench/run` runs this file.
+# every planner, so the comparison is paired). Planned on the exact scene; paper-perceived.yaml
+# is the same comparison on the octree the perception pipeline builds from one frame of the
+# sensor rig. `bench/run` runs this file (660 trials).
 name: paper
 description: >-
   DMP (with and without obstacle avoidance) vs OMPL RRT / RRTConnect / PRM and A*, unconstrained
   and bucket-constrained, and way-point interpolation, on truck_loading, trench_digging and
-  cluttered_site, 20 seeds, exact scene and perceived octree.
+  cluttered_site, 20 seeds, exact scene.
 scenes: [truck_loading.yaml, trench_digging.yaml, cluttered_site.yaml]
 planners:
   - dmp
@@ -25,7 +26,6 @@ planners:
   - interpolation
 collision:
   - {backend: exact}
-  - {backend: octree, map: perceived, resolution: 0.1}
 seeds: {first: 1, count: 20}
 time_limit: 10         # per phase [s]
 hydraulics: [false]

@@ -1,0 +1,37 @@
+# The reproduction of "A Proposed Architecture for Autonomous Operations in Backhoe Machines":
+# the paper's DMP planner against the sampling (OMPL RRT, RRTConnect, PRM) and search (A*)
+# baselines it argues against, unconstrained and with the bucket-angle band enforced, and the
+# way-point interpolation baseline, on the three shipped scenes. Each seed also draws a small
+# MotionBenchMaker-style variation of the truck, pile and obstacle poses (the same draw for
+# every planner, so the comparison is paired). This file plans on the octree the perception
+# pipeline builds from one frame of the sensor rig (the paper's set-up; execution is always scored
+# on the true scene); paper.yaml is the same comparison on the exact scene.
+#   bench/run scenes/experiments/paper-perceived.yaml    (660 trials)
+name: paper-perceived
+description: >-
+  DMP (with and without obstacle avoidance) vs OMPL RRT / RRTConnect / PRM and A*, unconstrained
+  and bucket-constrained, and way-point interpolation, on truck_loading, trench_digging and
+  cluttered_site, 20 seeds, planned on the perceived octree (0.1 m).
+scenes: [truck_loading.yaml, trench_digging.yaml, cluttered_site.yaml]
+planners:
+  - dmp
+  - dmp-no-avoidance
+  - rrt
+  - rrtconnect
+  - prm
+  - astar
+  - rrt-constrained
+  - rrtconnect-constrained
+  - prm-constrained
+  - astar-constrained
+  - interpolation
+collision:
+  - {backend: octree, map: perceived, resolution: 0.1}
+seeds: {first: 1, count: 20}
+time_limit: 10         # per phase [s]
+hydraulics: [false]
+perturbation:
+  truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}
+  pile: {distribution: uniform, xy_m: 0.3, height_m: 0.1}
+  obstacles: {distribution: gaussian, xy_m: 0.1, yaw_deg: 5}
+limits: {memory_mb: 4096}
