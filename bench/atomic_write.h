@@ -2,6 +2,8 @@
 /// @file
 /// The one way bench/ writes a result file: through a temporary file in the same folder and a
 /// rename, so a reader (or a resumed experiment) never sees half a file.
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -15,22 +17,30 @@ inline void write_atomically(const std::filesystem::path& path, const std::strin
   namespace fs = std::filesystem;
   const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
   {
+    errno = 0;
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    if (!out) {
+      throw std::runtime_error("cannot write " + path.string() + ": cannot create " + tmp.string() +
+                               (errno ? ": " + std::string(std::strerror(errno)) : ""));
+    }
     out << text;
     out.flush();
     if (!out) {
+      const int error = errno;  // e.g. ENOSPC on a full disk, EFBIG past RLIMIT_FSIZE
       out.close();
       std::error_code ec;
       fs::remove(tmp, ec);
-      throw std::runtime_error("failed writing " + tmp.string());
+      throw std::runtime_error("cannot write " + path.string() + ": writing " + tmp.string() +
+                               " failed" + (error ? ": " + std::string(std::strerror(error)) : ""));
     }
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
   if (ec) {
+    const std::string reason = ec.message();
     fs::remove(tmp, ec);
-    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string());
+    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string() + ": " +
+                             reason);
   }
 }
 

@@ -26,6 +26,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "bench/atomic_write.h"
 #include "bench/results_writer.h"
 #include "planners/registry.h"
 
@@ -88,7 +89,11 @@ PerturbationKnob knob_from_json(const json& j, const std::string& where_text, bo
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string key = it.key();
     if (key == "distribution") {
-      k.distribution = perturbation_distribution_from_string(it.value().get<std::string>());
+      try {
+        k.distribution = perturbation_distribution_from_string(it.value().get<std::string>());
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(where_text + ": " + e.what());
+      }
     } else if (key == "xy_m") {
       k.xy_m = it.value().get<double>();
     } else if (key == "yaw_deg") {
@@ -189,7 +194,9 @@ json perturbation_to_json(const PerturbationSpec& spec) {
   return j;
 }
 
-ExperimentSpec load_experiment(const std::string& path, const std::string& scenes_dir) {
+namespace {
+
+ExperimentSpec load_experiment_yaml(const std::string& path, const std::string& scenes_dir) {
   if (!fs::is_regular_file(path)) {
     throw std::invalid_argument("experiment file " + path + ": not found");
   }
@@ -329,8 +336,24 @@ ExperimentSpec load_experiment(const std::string& path, const std::string& scene
   }
   if (root["execute"]) spec.execute = as<bool>(path, root["execute"], "execute", "true or false");
   if (root["perturbation"]) {
-    spec.perturbation = perturbation_from_json(
-        yaml_to_json(root["perturbation"]), where(path, root["perturbation"]) + ": perturbation");
+    // Each entry alone first, so an error names the line of the entry at fault.
+    const YAML::Node p = root["perturbation"];
+    if (p.IsMap()) {
+      for (const auto& element : p) {
+        if (!element.first.IsScalar()) continue;  // reported below, by the whole map
+        const std::string name = element.first.Scalar();
+        if (element.second.IsMap()) {
+          for (const auto& field : element.second) {
+            if (!field.first.IsScalar()) continue;
+            perturbation_from_json({{name, {{field.first.Scalar(), yaml_to_json(field.second)}}}},
+                                   where(path, field.first) + ": perturbation");
+          }
+        }
+        perturbation_from_json({{name, yaml_to_json(element.second)}},
+                               where(path, element.first) + ": perturbation");
+      }
+    }
+    spec.perturbation = perturbation_from_json(yaml_to_json(p), where(path, p) + ": perturbation");
   }
   if (root["limits"]) {
     const YAML::Node l = root["limits"];
@@ -343,6 +366,18 @@ ExperimentSpec load_experiment(const std::string& path, const std::string& scene
     }
   }
   return spec;
+}
+
+}  // namespace
+
+ExperimentSpec load_experiment(const std::string& path, const std::string& scenes_dir) {
+  try {
+    return load_experiment_yaml(path, scenes_dir);
+  } catch (const YAML::Exception& e) {
+    // What yaml-cpp refuses to convert (a list or a map used as a key, ...): file and line.
+    throw std::invalid_argument(
+        path + (e.mark.is_null() ? "" : ":" + std::to_string(e.mark.line + 1)) + ": " + e.msg);
+  }
 }
 
 std::vector<TrialSpec> expand_trials(const ExperimentSpec& spec) {
@@ -438,14 +473,7 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
 }
 
 void write_json_atomically(const fs::path& path, const json& j) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out << j.dump(2) << "\n";
-    if (!out.flush()) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  fs::rename(tmp, path);
+  write_atomically(path, j.dump(2) + "\n");
 }
 
 std::string tail_of(const fs::path& file, size_t max_chars) {

@@ -271,6 +271,18 @@ void write_database(const fs::path& path, const std::vector<OmplExperiment>& exp
                     const std::string& host, const std::string& date) {
   const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
   fs::remove(tmp);
+  // A write that fails part-way (a full disk) leaves neither the temporary database nor
+  // sqlite's journal behind; `path` is only ever replaced by a complete database.
+  struct RemoveUnlessRenamed {
+    fs::path file;
+    bool renamed = false;
+    ~RemoveUnlessRenamed() {
+      if (renamed) return;
+      std::error_code ec;
+      fs::remove(file, ec);
+      fs::remove(file.string() + "-journal", ec);
+    }
+  } guard{tmp};
   {
     Db db(tmp.string());
     db.exec("PRAGMA foreign_keys = ON");
@@ -403,6 +415,7 @@ void write_database(const fs::path& path, const std::vector<OmplExperiment>& exp
     db.exec("COMMIT");
   }
   fs::rename(tmp, path);
+  guard.renamed = true;
 }
 
 double median(std::vector<double> v) {
@@ -606,7 +619,11 @@ ResultsSummary write_results(const std::string& out_dir) {
       fs::remove(entry.path());
     }
   }
-  write_database(root / "results.db", experiments, host, date);
+  try {
+    write_database(root / "results.db", experiments, host, date);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot write " + (root / "results.db").string() + ": " + e.what());
+  }
 
   ResultsSummary summary;
   summary.trials = records.size();

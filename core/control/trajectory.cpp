@@ -257,6 +257,9 @@ void Trajectory::write_csv(const std::string& path, const std::vector<std::strin
     }
     out << '\n';
   }
+  // The last buffered bytes reach the file only here: unchecked at close, a full disk would
+  // leave a truncated file that reads back as a shorter trajectory.
+  out.flush();
   if (!out) throw TrajectoryError("write_csv: failed writing " + path);
 }
 

@@ -17,7 +17,12 @@ target_compile_definitions(bench_cli_table_test PRIVATE
 add_dependencies(bench_cli_table_test backhoe-bench)
 # Same seed, same result.json and trajectory.csv (issue 10).
 backhoe_add_test(bench_determinism_test SOURCES determinism_test.cpp
-  DEPS nlohmann_json::nlohmann_json)
+  DEPS nlohmann_json::nlohmann_json SQLite::SQLite3)
 target_compile_definitions(bench_determinism_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_determinism_test backhoe-bench)
+# Unwritable and full output folders: clear errors, the earlier results.db intact (issue 10).
+backhoe_add_test(bench_output_faults_test SOURCES output_faults_test.cpp DEPS SQLite::SQLite3)
+target_compile_definitions(bench_output_faults_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_output_faults_test backhoe-bench)
