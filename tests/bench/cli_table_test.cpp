@@ -69,6 +69,40 @@ class CliTable : public ::testing::Test {
     std::ofstream(root_ / "no_robot.yaml") << in.rdbuf();
     std::ofstream(root_ / "a_file") << "not a folder\n";
     std::ofstream(root_ / "empty.yaml");
+    fs::create_directories(root_ / "empty_dir");
+    std::ofstream(root_ / "not_json.json") << "{ not json\n";
+    std::ofstream(root_ / "bad.csv") << "t,swing,boom,stick,bucket\n0,0,0.5,1.5,nan_here\n";
+    // The machine standing still at its initial joints for 0.2 s: a valid trajectory.
+    std::ofstream(root_ / "still.csv")
+        << "t,swing,boom,stick,bucket\n0,0,0.5235987755982988,1.5707963267948966,"
+           "0.5235987755982988\n0.2,0,0.5235987755982988,1.5707963267948966,0.5235987755982988\n";
+    fs::create_directories(root_ / "current");
+    std::ofstream(root_ / "current" / "summary.json") << "{}\n";
+    // Experiment files: one good, and one per mistake (the line at fault is line 5 or 6).
+    const std::string head =
+        "name: table\nscenes: [" + scene_ + "]\nplanners: [interpolation]\nseeds: [1]\n";
+    std::ofstream(root_ / "experiment.yaml") << head;
+    std::ofstream(root_ / "exp_bad_distribution.yaml")
+        << head << "perturbation:\n  truck: {distribution: unifo, xy_m: 0.1}\n";
+    std::ofstream(root_ / "exp_negative_spread.yaml")
+        << head << "perturbation:\n  pile:\n    xy_m: -0.3\n";
+    std::ofstream(root_ / "exp_unknown_knob.yaml")
+        << head << "perturbation:\n  crane: {xy_m: 0.3}\n";
+    std::ofstream(root_ / "exp_list_key.yaml") << head << "? [a, b]\n: 1\n";
+    std::ofstream(root_ / "exp_time_limit.yaml") << head << "time_limit: 0\n";
+    std::ofstream(root_ / "exp_time_limit_nan.yaml") << head << "time_limit: .nan\n";
+    std::ofstream(root_ / "exp_seed.yaml")
+        << "name: table\nscenes: [" << scene_ << "]\nplanners: [interpolation]\nseeds: [-1]\n";
+    std::ofstream(root_ / "exp_planner.yaml")
+        << "name: table\nscenes: [" << scene_ << "]\nplanners: [interpolation, RRT]\nseeds: [1]\n";
+    std::ofstream(root_ / "exp_param.yaml")
+        << "name: table\nscenes: [" << scene_
+        << "]\nplanners:\n  - {name: interpolation, params: {sample_dt: -1}}\nseeds: [1]\n";
+    std::ofstream(root_ / "exp_scene.yaml")
+        << "name: table\nscenes: [no_such_scene.yaml]\nplanners: [interpolation]\nseeds: [1]\n";
+    std::ofstream(root_ / "exp_backend.yaml")
+        << head << "collision:\n  - {backend: octree, resolution: -0.1}\n";
+    std::ofstream(root_ / "exp_limits.yaml") << head << "limits: {memory_mb: lots}\n";
   }
   void TearDown() override { fs::remove_all(root_); }
 
@@ -198,6 +232,138 @@ TEST_F(CliTable, Perceive) {
       {"perceive --scene " + bad_yaml_ + " --out OUT", "bad_syntax.yaml:", kBadInput},
       {"perceive --scene TMP/no_robot.yaml --out OUT", "robot.urdf", kBadInput},
       {"perceive --scene " + scene_ + " --out TMP/a_file", "a_file", kBadInput},
+  });
+}
+
+TEST_F(CliTable, Experiment) {
+  const std::string good = "experiment TMP/experiment.yaml --out OUT --no-progress";
+  check({
+      {"experiment", "FILE is required", kCliRequired},
+      {"experiment /no/such/experiment.yaml --out OUT", "/no/such/experiment.yaml", kBadInput},
+      {"experiment TMP/empty.yaml --out OUT", "empty.yaml", kBadInput},
+      {"experiment " + bad_yaml_ + " --out OUT", "bad_syntax.yaml:", kBadInput},
+      {"experiment TMP/empty_dir --out OUT", "empty_dir: not found", kBadInput},
+      {good + " --bogus", "--bogus", kCliExtras},
+      {good + " --jobs 0", "--jobs", kCliValidation},
+      {good + " --jobs two", "two", kCliValidation},
+      {good + " --shard 0/2", "--shard '0/2': expected K/N", kBadInput},
+      {good + " --shard 3/2", "--shard '3/2': expected K/N", kBadInput},
+      {good + " --shard half", "--shard 'half'", kBadInput},
+      // The line of the entry at fault, with the experiment file (issue 10's finding).
+      {"experiment TMP/exp_bad_distribution.yaml --out OUT",
+       "exp_bad_distribution.yaml:6: perturbation: truck: perturbation distribution 'unifo'",
+       kBadInput},
+      {"experiment TMP/exp_negative_spread.yaml --out OUT",
+       "exp_negative_spread.yaml:7: perturbation: spread -0.3", kBadInput},
+      {"experiment TMP/exp_unknown_knob.yaml --out OUT",
+       "exp_unknown_knob.yaml:6: perturbation: unknown element 'crane'", kBadInput},
+      {"experiment TMP/exp_list_key.yaml --out OUT", "exp_list_key.yaml:5", kBadInput},
+      {"experiment TMP/exp_time_limit.yaml --out OUT", "exp_time_limit.yaml:5: time_limit",
+       kBadInput},
+      {"experiment TMP/exp_time_limit_nan.yaml --out OUT", "exp_time_limit_nan.yaml:5: time_limit",
+       kBadInput},
+      {"experiment TMP/exp_seed.yaml --out OUT", "exp_seed.yaml:4: seeds: got '-1'", kBadInput},
+      {"experiment TMP/exp_planner.yaml --out OUT", "exp_planner.yaml:3: unknown planner 'RRT'",
+       kBadInput},
+      {"experiment TMP/exp_param.yaml --out OUT", "exp_param.yaml:4: parameter 'sample_dt'",
+       kBadInput},
+      {"experiment TMP/exp_scene.yaml --out OUT",
+       "exp_scene.yaml:2: scene 'no_such_scene.yaml': not found", kBadInput},
+      {"experiment TMP/exp_backend.yaml --out OUT", "exp_backend.yaml:6: resolution", kBadInput},
+      {"experiment TMP/exp_limits.yaml --out OUT", "exp_limits.yaml:5: memory_mb: got 'lots'",
+       kBadInput},
+      {"experiment TMP/experiment.yaml --out TMP/a_file --no-progress", "a_file", kBadInput},
+      {"experiment TMP/experiment.yaml --out TMP/a_file/sub --no-progress", "a_file", kBadInput},
+  });
+}
+
+TEST_F(CliTable, Report) {
+  check({
+      {"report", "DIR is required", kCliRequired},
+      {"report /no/such/results", "report /no/such/results: no finished trials", kBadInput},
+      {"report TMP/empty_dir", "empty_dir: no finished trials", kBadInput},
+      {"report TMP/a_file", "a_file: no finished trials", kBadInput},
+      {"report TMP/empty_dir TMP/empty_dir", "empty_dir", kCliExtras},
+      {"report TMP/empty_dir --html", "--html", kCliExtras},
+  });
+}
+
+TEST_F(CliTable, Merge) {
+  check({
+      {"merge TMP/empty_dir", "--out is required", kCliRequired},
+      {"merge --out OUT", "INPUTS is required", kCliRequired},
+      {"merge --out OUT /no/such/results", "merge: /no/such/results is not a result folder",
+       kBadInput},
+      {"merge --out OUT TMP/empty_dir", "empty_dir is not a result folder", kBadInput},
+      {"merge --out OUT TMP/a_file", "a_file is not a result folder", kBadInput},
+      {"merge --out OUT TMP/empty_dir --sort", "--sort", kCliExtras},
+  });
+}
+
+TEST_F(CliTable, Compare) {
+  const std::string both = "compare --current TMP/empty_dir --baseline TMP/empty_dir";
+  check({
+      {"compare --baseline TMP/empty_dir", "--current is required", kCliRequired},
+      {"compare --current TMP/empty_dir", "--baseline is required", kCliRequired},
+      {"compare --current /no/such/current --baseline TMP/empty_dir", "/no/such/current",
+       kBadInput},
+      {both, "empty_dir", kBadInput},
+      {"compare --current TMP/current --baseline TMP/empty_dir --calibration TMP/not_json.json",
+       "not_json.json: malformed JSON", kBadInput},
+      {both + " --max-success-drop lots", "lots", kCliConversion},
+      {both + " --warn-time-ratio x", "x", kCliConversion},
+      {both + " --quiet", "--quiet", kCliExtras},
+  });
+}
+
+TEST_F(CliTable, Execute) {
+  const std::string base = "execute --scene " + scene_ + " --out OUT --trajectory ";
+  check({
+      {"execute --scene " + scene_ + " --out OUT", "--trajectory is required", kCliRequired},
+      {"execute --trajectory TMP/bad.csv --out OUT", "--scene is required", kCliRequired},
+      {"execute --scene " + scene_ + " --trajectory TMP/bad.csv", "--out is required",
+       kCliRequired},
+      {base + "/no/such/trajectory.csv", "/no/such/trajectory.csv", kBadInput},
+      {base + "TMP/bad.csv", "bad.csv:2", kBadInput},
+      {base + "TMP/empty.yaml", "empty.yaml", kBadInput},
+      {base + "TMP/bad.csv --seed -1", "'-1': expected a whole number", kCliValidation},
+      {base + "TMP/bad.csv --record-hz fast", "fast", kCliConversion},
+      {"execute --scene /no/such/scene.yaml --out OUT --trajectory TMP/bad.csv",
+       "/no/such/scene.yaml", kBadInput},
+      {"execute --scene " + bad_yaml_ + " --out OUT --trajectory TMP/bad.csv",
+       "bad_syntax.yaml:", kBadInput},
+      {base + "TMP/still.csv --phases TMP/not_json.json", "not_json.json", kBadInput},
+      {base + "TMP/still.csv --phases /no/such/result.json", "/no/such/result.json", kBadInput},
+      {base + "TMP/bad.csv --hydraulic", "--hydraulic", kCliExtras},
+  });
+}
+
+TEST_F(CliTable, Export) {
+  check({
+      {"export --out OUT", "--trial is required", kCliRequired},
+      {"export --trial /no/such/trial --out OUT", "--trial /no/such/trial: not a folder",
+       kBadInput},
+      {"export --trial TMP/a_file --out OUT", "a_file: not a folder", kBadInput},
+      {"export --trial TMP/empty_dir --out OUT", "empty_dir", kBadInput},
+      {"export --trial TMP/empty_dir --out OUT --spill-threshold 2", "--spill-threshold",
+       kCliValidation},
+      {"export --trial TMP/empty_dir --out OUT --spill-threshold x", "x", kCliValidation},
+      {"export --trial TMP/empty_dir --out OUT --map-resolution 0", "--map-resolution",
+       kCliValidation},
+      {"export --trial TMP/empty_dir --out OUT --meshes", "--meshes", kCliExtras},
+  });
+}
+
+TEST_F(CliTable, PerceiveMore) {
+  const std::string base = "perceive --scene " + scene_ + " --out OUT";
+  check({
+      {base + " --frames -2", "--frames -2", kBadInput},
+      {base + " --sweep-deg wide", "wide", kCliConversion},
+      {base + " --resolution nan", "resolution", kBadInput},
+      {base + " --seed 1.5", "'1.5'", kCliValidation},
+      {base + " --lidar", "--lidar", kCliExtras},
+      {"perceive --scene TMP/empty.yaml --out OUT", "empty.yaml", kBadInput},
+      {"perceive --scene TMP/empty_dir --out OUT", "empty_dir", kBadInput},
   });
 }
 
