@@ -36,7 +36,8 @@ JointController::JointController(const Backhoe& robot, const Eigen::Isometry3d& 
       X_WB_(X_WB),
       settings_(settings),
       effort_(effort),
-      gains_(pid_gains(robot, settings.control, payload_kg)) {}
+      gains_(pid_gains(robot, settings.control, payload_kg)),
+      damping_(joint_damping(robot)) {}
 
 Eigen::Vector4d JointController::update(const Eigen::Vector4d& q_ref, const Eigen::Vector4d& qd_ref,
                                         const Eigen::Vector4d& q, const Eigen::Vector4d& qd,
@@ -47,18 +48,37 @@ Eigen::Vector4d JointController::update(const Eigen::Vector4d& q_ref, const Eige
     // Computed torque on the reference: the torque that makes the model follow qdd_ref.
     tau_ff += mass_matrix(robot_, q_ref) * qdd_ref + coriolis_torques(robot_, q_ref, qd_ref);
   }
-  Eigen::Vector4d tau;
+  // The PID's torque; with the implicit derivative, on the predicted end-of-step velocity.
+  Eigen::Matrix4d implicit = Eigen::Matrix4d::Identity();
+  Eigen::Vector4d implicit_bias = Eigen::Vector4d::Zero();
+  if (settings_.control.implicit_derivative) {
+    Eigen::Vector4d kd;
+    for (int j = 0; j < kNumJoints; ++j) kd(j) = gains_[j].kd;
+    const Eigen::Matrix4d M = mass_matrix(robot_, q);
+    const Eigen::Matrix4d Kd_dt = (dt * kd).asDiagonal();
+    implicit = M * (M + Kd_dt).inverse();
+    implicit_bias = Kd_dt * M.ldlt().solve(damping_.cwiseProduct(qd));
+  }
+  const auto pid = [&]() {
+    Eigen::Vector4d u;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const PidGains& g = gains_[j];
+      u(j) = g.kp * (q_ref(j) - q(j)) + g.ki * integral_(j) + g.kd * (qd_ref(j) - qd(j));
+    }
+    return Eigen::Vector4d(implicit * (u + implicit_bias));
+  };
+  // Integrator clamping: no integration while the output saturates in the error's direction.
+  const Eigen::Vector4d unsat = tau_ff + pid();
   for (int j = 0; j < kNumJoints; ++j) {
     const double e = q_ref(j) - q(j);
-    const double ed = qd_ref(j) - qd(j);
-    const PidGains& g = gains_[j];
-    // Integrator clamping: no integration while the output saturates in the error's direction.
-    const double unsat = tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed;
-    const bool saturated = std::abs(unsat) >= effort_(j) && unsat * e > 0;
+    const bool saturated = std::abs(unsat(j)) >= effort_(j) && unsat(j) * e > 0;
     if (!saturated) integral_(j) += e * dt;
-    const double asked = tau_ff(j) + g.kp * e + g.ki * integral_(j) + g.kd * ed;
-    demand_ratio_(j) = std::abs(asked) / effort_(j);
-    tau(j) = std::clamp(asked, -effort_(j), effort_(j));
+  }
+  const Eigen::Vector4d asked = tau_ff + pid();
+  Eigen::Vector4d tau;
+  for (int j = 0; j < kNumJoints; ++j) {
+    demand_ratio_(j) = std::abs(asked(j)) / effort_(j);
+    tau(j) = std::clamp(asked(j), -effort_(j), effort_(j));
   }
   if (!settings_.hydraulics.enabled) return tau;
   // Valve and oil lag, then the pump's flow limit on the joint rate.

@@ -104,6 +104,13 @@ struct ControllerSettings {
   /// the gravity feedforward and the PID on the error. Without it the PID alone must produce the
   /// torque that accelerates the arm, which costs a tracking error of ~J qdd / kp.
   bool inertial_feedforward = true;
+  /// The derivative term acts on the velocity at the end of the control step, predicted with the
+  /// model mass matrix (Tan, Liu, Turk, "Stable Proportional-Derivative Controllers", IEEE CG&A
+  /// 2011, doi:10.1109/MCG.2011.30): u = M (M + dt Kd)^-1 (u_explicit + dt Kd M^-1 D qd). The
+  /// continuous-time PID is unchanged; without it the explicit loop is unstable at 120 Hz where
+  /// dt * eig(M^-1 (Kd + D)) > 2 (the stick-bucket mode of the uncurled arm reaches 2.4) and the
+  /// stick and bucket chatter between their torque limits every step.
+  bool implicit_derivative = true;
 };
 
 /// Optional hydraulic actuator model: the torque the valve asks for is delivered through a
@@ -246,6 +253,8 @@ Eigen::Matrix4d mass_matrix(const Backhoe& robot, const Eigen::Vector4d& q);
 /// symbols of mass_matrix (its derivatives by central differences, step 1e-5 rad).
 Eigen::Vector4d coriolis_torques(const Backhoe& robot, const Eigen::Vector4d& q,
                                  const Eigen::Vector4d& qd);
+/// Viscous joint damping of the URDF <dynamics damping> [N m s / rad] (0 where none is given).
+Eigen::Vector4d joint_damping(const Backhoe& robot);
 /// Pole-placement gains of every joint for the settings (see ControllerSettings).
 std::array<PidGains, kNumJoints> pid_gains(const Backhoe& robot, const ControllerSettings& settings,
                                            double payload_kg);
@@ -272,6 +281,7 @@ class JointController {
   SimSettings settings_;
   Eigen::Vector4d effort_;
   std::array<PidGains, kNumJoints> gains_;
+  Eigen::Vector4d damping_;  ///< URDF joint damping [N m s / rad] (the plant's, in SimWorld)
   Eigen::Vector4d integral_ = Eigen::Vector4d::Zero();
   Eigen::Vector4d actuator_ = Eigen::Vector4d::Zero();
   Eigen::Vector4d demand_ratio_ = Eigen::Vector4d::Zero();

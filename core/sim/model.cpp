@@ -5,6 +5,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include <urdf_parser/urdf_parser.h>
+
 #include "core/sim/bucket_geometry.h"
 #include "core/sim/execution.h"
 
@@ -218,6 +220,16 @@ Eigen::Vector4d coriolis_torques(const Backhoe& robot, const Eigen::Vector4d& q,
               (2.0 * h);
   }
   return M_dot * qd - 0.5 * grad;
+}
+
+Eigen::Vector4d joint_damping(const Backhoe& robot) {
+  Eigen::Vector4d damping = Eigen::Vector4d::Zero();
+  const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(robot.urdf_xml());
+  for (int j = 0; j < kNumJoints && model; ++j) {
+    const urdf::JointConstSharedPtr joint = model->getJoint(robot.joint_names()[j]);
+    if (joint && joint->dynamics) damping(j) = std::max(0.0, joint->dynamics->damping);
+  }
+  return damping;
 }
 
 std::array<PidGains, kNumJoints> pid_gains(const Backhoe& robot, const ControllerSettings& settings,

@@ -90,6 +90,10 @@ SimSettings dig_settings() {
   SimSettings s;
   s.soil.start = SoilStart::kDigPile;
   s.record_hz = 2.0;
+  // The bed stays awake until it has rested 2 s (Bullet's deactivation time): short holds keep
+  // the test to seconds.
+  s.max_settle_s = 1.0;
+  s.landing_time_s = 0.5;
   return s;
 }
 
