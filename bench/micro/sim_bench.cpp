@@ -9,7 +9,9 @@
 //                            settings
 //   BM_TruckLoadingCycle/A   a whole carry -> dump -> return cycle of truck_loading through
 //                            execute(), default settings (the ones the physics tests use);
-//                            A = 1 with the hydraulic model, A = 2 without clearance queries
+//                            A = 1 with the hydraulic model, A = 2 without clearance queries,
+//                            A = 3 a dig run of the whole dig -> carry -> dump -> return cycle
+//                            (the soil bed of 725 particles at the pile, the bucket empty)
 // Counters: real_time_factor = simulated seconds per CPU second of this (single-threaded)
 // process, us_per_particle_step = CPU microseconds per particle per step. CPU time, not wall
 // time: on a machine shared with other jobs the wall clock counts their work too.
@@ -148,7 +150,7 @@ struct Cycle {
   std::vector<ExecutionPhase> phases;
 };
 
-Cycle truck_loading_cycle() {
+Cycle truck_loading_cycle(bool with_dig = false) {
   const TaskSequencer sequencer(scene(), robot(), "truck_loading");
   Cycle cycle;
   Eigen::Vector4d q;
@@ -159,7 +161,12 @@ Cycle truck_loading_cycle() {
   for (const PhasePlan& phase : sequencer.phases()) {
     std::vector<TaskPose> targets = phase.via_B;
     targets.push_back(phase.goal_B);
-    if (phase.spec.kind == PhaseKind::kDig) {
+    if (phase.spec.kind == PhaseKind::kDig && with_dig) {
+      q = scene().robot.initial_q;
+      have_start = true;
+      ts.push_back(0.0);
+      qs.push_back(q);
+    } else if (phase.spec.kind == PhaseKind::kDig) {
       // The cycle starts where the dig ends: curled and loaded.
       q = robot().inverse_kinematics(phase.goal_B, scene().robot.initial_q).q;
       have_start = true;
@@ -173,6 +180,7 @@ Cycle truck_loading_cycle() {
     p.kind = phase.spec.kind;
     p.loaded = phase.spec.loaded;
     p.t_start_s = t;
+    p.bucket_terrain_allowed = phase.spec.kind == PhaseKind::kDig;
     if (phase.constraints.bucket_angle) {
       p.band_psi_ref_tol_rad = std::make_pair(phase.constraints.bucket_angle->psi_ref_rad,
                                               phase.constraints.bucket_angle->tolerance_rad);
@@ -209,8 +217,9 @@ Cycle truck_loading_cycle() {
 }
 
 void BM_TruckLoadingCycle(benchmark::State& state) {
-  const Cycle cycle = truck_loading_cycle();
+  const Cycle cycle = truck_loading_cycle(state.range(0) == 3);
   SimSettings settings;
+  if (state.range(0) == 3) settings.soil.start = SoilStart::kDigPile;
   settings.hydraulics.enabled = state.range(0) == 1;
   if (state.range(0) == 2) settings.clearance_period_s = 1e9;  // cost of the clearance queries
   double simulated = 0.0;
@@ -223,6 +232,8 @@ void BM_TruckLoadingCycle(benchmark::State& state) {
   }
   state.counters["cycle_s"] = cycle.trajectory.duration();
   state.counters["particles"] = last.particle_count;
+  state.counters["pile_particles"] = last.pile_particle_count;
+  if (std::isfinite(last.fill_factor)) state.counters["fill_factor"] = last.fill_factor;
   state.counters["spill"] = last.spill_fraction;
   state.counters["delivered"] = last.delivered_fraction;
   state.counters["tracking_max_rad"] = last.tracking_max_rad;
@@ -233,6 +244,7 @@ BENCHMARK(BM_TruckLoadingCycle)
     ->Arg(0)
     ->Arg(1)
     ->Arg(2)
+    ->Arg(3)
     ->Unit(benchmark::kSecond)
 
     ->Iterations(1);
