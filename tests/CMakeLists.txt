@@ -11,8 +11,21 @@ function(backhoe_add_test name)
   target_compile_definitions(${name} PRIVATE
     BACKHOE_TEST_DATA_DIR="${BACKHOE_TESTS_DIR}/data"
     BACKHOE_SCENES_DIR="${BACKHOE_SCENES_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(name IN_LIST BACKHOE_ASAN_CI_TESTS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS asan-ci)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
+
+# The subset of the suite CI runs under AddressSanitizer + UndefinedBehaviorSanitizer
+# (`tests/run --asan-ci`: the `asan` preset, build target asan_ci_tests, ctest -L asan-ci): the
+# robot, scene, control, collision, constraints and DMP libraries and their file parsers. The
+# whole suite under ASan (tests/run --asan) covers more, at a build cost CI cannot pay on every
+# change (issue 10: about 24 s of CPU per ASan object measured, 139 build steps in all).
+set(BACKHOE_ASAN_CI_TESTS
+    robot_test scene_test control_test collision_test collision_backends_test constraints_test
+    dmp_test)
 
 # libFuzzer harnesses in tests/fuzz (clang; the `fuzz` preset). Off: only the fuzz targets and the
 # replay of their regression inputs build, as part of the default suite.
@@ -24,3 +37,6 @@ foreach(area robot scene control collision constraints perception planners sim e
     add_subdirectory(${area})
   endif()
 endforeach()
+
+add_custom_target(asan_ci_tests)
+add_dependencies(asan_ci_tests ${BACKHOE_ASAN_CI_TESTS})
