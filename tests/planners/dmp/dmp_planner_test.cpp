@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 
 #include "core/collision/fcl_scene_world.h"
 #include "planners/dmp/dmp_planner.h"
@@ -171,14 +172,25 @@ TEST_F(DmpPlannerTest, AnUnreachableSampleIsAReportedFailure) {
 
 TEST_F(DmpPlannerTest, TauFollowsTheJointRateLimits) {
   const std::string dir = demo_dir("timing");
-  const FclSceneWorld ground(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  // The rate limits alone: the shipped arm without its URDF acceleration limits (swing 0.25,
+  // boom 0.4 rad/s^2, which would bind first), and a 100 rad/s^2 cap for the others.
+  const Backhoe fast_arm = Backhoe::from_urdf_string(
+      std::regex_replace(robot_.urdf_xml(), std::regex(" acceleration=\"[^\"]*\""), ""),
+      "backhoe.urdf without acceleration limits");
+  ASSERT_EQ(fast_arm.limits()[0].acceleration_rad_s2, 0.0);
+  const FclSceneWorld ground(fast_arm, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  Goal goal;
+  goal.pose = fast_arm.task_pose(q_b_);
+  PlanningProblem problem(fast_arm, ground, JointState{q_a_}, goal);
+  problem.kind = PhaseKind::kCarry;
+  problem.limits.time_limit_s = 20.0;
   double durations[2], peaks[2];
   for (int k = 0; k < 2; ++k) {
     auto p = planner(dir, "none");
     const double fraction = k == 0 ? 0.8 : 0.4;
     p->params().set("speed_fraction", std::to_string(fraction));
     p->params().set("acceleration_limit", "100");
-    const PlanResult r = p->solve(problem(ground));
+    const PlanResult r = p->solve(problem);
     ASSERT_EQ(r.status, PlannerStatus::kExactSolution) << r.message;
     double peak = 0.0;
     const Trajectory dense = r.path.resample(0.01);
