@@ -8,6 +8,8 @@ function(backhoe_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main backhoe_warnings)
+  # tests/support/*.h, included as "tests/support/...".
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE
     BACKHOE_TEST_DATA_DIR="${BACKHOE_TESTS_DIR}/data"
     BACKHOE_SCENES_DIR="${BACKHOE_SCENES_DIR}")

@@ -11,29 +11,17 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/run_command.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
 using ::testing::HasSubstr;
 
-struct Output {
-  int exit_code = -1;
-  std::string text;  // stdout and stderr together
-};
+using Output = backhoe::testing::CommandOutput;  // stdout and stderr together
 
-Output run_cli(const std::string& args) {
-  const std::string command = std::string(BACKHOE_BENCH_EXE) + " " + args + " 2>&1";
-  Output out;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return out;
-  std::array<char, 4096> buffer{};
-  size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.text.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  out.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
-}
+Output run_cli(const std::string& args) { return backhoe::testing::run_backhoe_bench(args); }
 
 const std::string kScenes = BACKHOE_SCENES_DIR;
 const std::string kData = BACKHOE_TEST_DATA_DIR;

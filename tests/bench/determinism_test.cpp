@@ -22,20 +22,17 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/run_command.h"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 
 int run_cli(const std::string& args, std::string* text) {
-  const std::string command = std::string(BACKHOE_BENCH_EXE) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return -1;
-  std::array<char, 4096> buffer{};
-  size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) text->append(buffer.data(), n);
-  const int status = pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  const backhoe::testing::CommandOutput out = backhoe::testing::run_backhoe_bench(args);
+  text->append(out.text);
+  return out.exit_code;
 }
 
 std::string read_file(const fs::path& p) {

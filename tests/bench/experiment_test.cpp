@@ -23,6 +23,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/run_command.h"
+
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using json = nlohmann::json;
@@ -39,14 +41,11 @@ struct CliRun {
 
 // Runs the CLI with the fake planners enabled; output is stdout + stderr.
 CliRun cli(const std::string& args) {
-  const std::string cmd = "BACKHOE_TEST_PLANNERS=1 " + kExe + " " + args + " 2>&1";
+  const backhoe::testing::CommandOutput out =
+      backhoe::testing::run_backhoe_bench(args, "BACKHOE_TEST_PLANNERS=1 ");
   CliRun r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n = 0;
-  while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0) r.output.append(buf, n);
-  const int rc = pclose(pipe);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  r.output = out.text;
+  r.status = out.exit_code;
   return r;
 }
 

@@ -18,6 +18,7 @@
 
 #include "bench/run_trial.h"
 #include "core/export/failure_export.h"
+#include "tests/support/run_command.h"
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -29,22 +30,9 @@ using ::testing::HasSubstr;
 
 const char* kChromium = "/usr/bin/chromium";
 
-struct Output {
-  int exit_code = -1;
-  std::string text;
-};
+using Output = testing::CommandOutput;
 
-Output run(const std::string& command) {
-  Output out;
-  FILE* pipe = popen((command + " 2>/dev/null").c_str(), "r");
-  if (!pipe) return out;
-  std::array<char, 4096> buffer{};
-  size_t n = 0;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) out.text.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  out.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
-}
+Output run(const std::string& command) { return testing::run_command(command + " 2>/dev/null"); }
 
 // Headless Chromium with SwiftShader WebGL, isolated from the network and the user profile.
 std::string chromium(const fs::path& profile, const std::string& args) {
