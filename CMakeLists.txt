@@ -38,6 +38,7 @@ endfunction()
 # Where the shipped scenes and robots live, for the CLI defaults and the tests.
 set(BACKHOE_SCENES_DIR "${PROJECT_SOURCE_DIR}/scenes")
 
+add_subdirectory(core/io)
 add_subdirectory(core/robot)
 add_subdirectory(core/scene)
 add_subdirectory(core/control)

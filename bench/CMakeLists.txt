@@ -2,7 +2,8 @@
 backhoe_add_library(bench_runner
   SOURCES run_trial.cpp
   DEPS backhoe::planners backhoe::collision backhoe::scene backhoe::robot backhoe::perception)
-target_link_libraries(backhoe_bench_runner PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(backhoe_bench_runner PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog
+                      backhoe::io)
 target_compile_definitions(backhoe_bench_runner PRIVATE BACKHOE_VERSION="${PROJECT_VERSION}")
 # The Bullet execution harness: `execute` and the execution of solved trials in `run` (issue 7).
 target_sources(backhoe_bench_runner PRIVATE execute_command.cpp)
@@ -18,7 +19,7 @@ find_package(SQLite3 REQUIRED)
 backhoe_add_library(bench_experiment
   SOURCES experiment.cpp results_writer.cpp results_compare.cpp report.cpp
   DEPS backhoe::planners backhoe::scene backhoe::robot backhoe::control nlohmann_json::nlohmann_json)
-target_link_libraries(backhoe_bench_experiment PRIVATE SQLite::SQLite3 yaml-cpp)
+target_link_libraries(backhoe_bench_experiment PRIVATE SQLite::SQLite3 yaml-cpp backhoe::io)
 target_compile_definitions(backhoe_bench_experiment PRIVATE
   BACKHOE_VERSION="${PROJECT_VERSION}"
   BACKHOE_REPORT_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/report/plots.py")
@@ -27,7 +28,7 @@ add_executable(backhoe-bench main.cpp demo_command.cpp perceive_command.cpp expo
 target_link_libraries(backhoe-bench PRIVATE backhoe::bench_runner backhoe::bench_experiment
                       backhoe::planner_dmp CLI11::CLI11
                       spdlog::spdlog
-                      backhoe::perception backhoe::export nlohmann_json::nlohmann_json
+                      backhoe::perception backhoe::export backhoe::io nlohmann_json::nlohmann_json
                       backhoe_warnings)
 target_compile_definitions(backhoe-bench PRIVATE
   BACKHOE_DEFAULT_SCENES_DIR="${BACKHOE_SCENES_DIR}")

@@ -1,5 +1,4 @@
 #include "bench/execute_command.h"
-#include "bench/atomic_write.h"
 
 #include <spdlog/spdlog.h>
 
@@ -11,6 +10,7 @@
 #include "bench/experiment.h"
 #include "core/constraints/constraint_set.h"
 #include "core/control/trajectory.h"
+#include "core/io/atomic_write.h"
 #include "core/scene/perturbation.h"
 
 namespace fs = std::filesystem;
@@ -124,9 +124,7 @@ json execution_json(const ExecutionReport& report, const SimSettings& settings, 
 }
 
 void write_execution_files(const fs::path& dir, const ExecutionResult& result) {
-  const fs::path tmp = dir / ".executed.csv.tmp";
-  result.executed.write_csv(tmp.string(), joint_column_names());
-  fs::rename(tmp, dir / "executed.csv");
+  result.executed.write_csv((dir / "executed.csv").string(), joint_column_names());
   std::ostringstream csv;
   csv << "t,id,x,y,z,state\n" << std::setprecision(7);
   for (const ParticleFrame& f : result.particles) {

@@ -26,8 +26,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "bench/atomic_write.h"
 #include "bench/results_writer.h"
+#include "core/io/atomic_write.h"
 #include "planners/registry.h"
 
 namespace fs = std::filesystem;

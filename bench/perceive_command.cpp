@@ -5,10 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include "core/io/atomic_write.h"
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
 #include "core/perception/semantics.h"
@@ -170,8 +170,8 @@ int run_perceive(const PerceiveOptions& o, std::ostream& out) {
   save_pcd(last.raw, (dir / "cloud_raw.pcd").string());
   save_pcd(last.filtered, (dir / "cloud_map.pcd").string());
   save_ply(last.filtered, (dir / "cloud_map.ply").string());
-  std::ofstream((dir / "summary.json").string()) << summary.dump(2) << "\n";
-  std::ofstream((dir / "summary.txt").string()) << text.str();
+  write_atomically(dir / "summary.json", summary.dump(2) + "\n");
+  write_atomically(dir / "summary.txt", text.str());
   out << text.str() << "wrote " << (dir / "map.bt").string() << ", cloud_raw.pcd, cloud_map.pcd, "
       << "cloud_map.ply, summary.json, summary.txt\n";
   return 0;

@@ -1,5 +1,4 @@
 #include "bench/report.h"
-#include "bench/atomic_write.h"
 
 #include <sys/wait.h>
 
@@ -17,6 +16,7 @@
 
 #include "bench/results_writer.h"
 #include "core/control/trajectory.h"
+#include "core/io/atomic_write.h"
 #include "core/robot/backhoe.h"
 
 namespace fs = std::filesystem;

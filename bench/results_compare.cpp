@@ -10,12 +10,22 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/io/atomic_write.h"
+
 namespace fs = std::filesystem;
 
 namespace backhoe {
 namespace {
 
 using json = nlohmann::json;
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::invalid_argument("compare: cannot read " + p.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
 
 json read_json(const fs::path& p) {
   std::ifstream in(p);
@@ -71,14 +81,12 @@ int compare_results(const CompareOptions& o, std::ostream& out) {
   }
   if (o.update) {
     fs::create_directories(baseline);
-    std::ofstream(baseline / "summary.json") << cur.dump(2) << "\n";
+    write_atomically(baseline / "summary.json", cur.dump(2) + "\n");
     if (!o.calibration_file.empty()) {
-      fs::copy_file(o.calibration_file, baseline / "calibration.json",
-                    fs::copy_options::overwrite_existing);
+      write_atomically(baseline / "calibration.json", read_text(o.calibration_file));
     }
     if (fs::is_regular_file(current / "summary.md")) {
-      fs::copy_file(current / "summary.md", baseline / "summary.md",
-                    fs::copy_options::overwrite_existing);
+      write_atomically(baseline / "summary.md", read_text(current / "summary.md"));
     }
     out << "baseline updated in " << baseline.string() << " from " << current.string() << "\n";
     return 0;

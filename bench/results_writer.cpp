@@ -1,5 +1,4 @@
 #include "bench/results_writer.h"
-#include "bench/atomic_write.h"
 
 #include <sqlite3.h>
 #include <unistd.h>
@@ -15,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/io/atomic_write.h"
 #include "planners/planner.h"
 
 namespace fs = std::filesystem;

@@ -1,5 +1,4 @@
 #include "bench/run_trial.h"
-#include "bench/atomic_write.h"
 
 #include <spdlog/spdlog.h>
 
@@ -21,6 +20,7 @@
 #include "core/collision/voxel_map.h"
 #include "core/constraints/constraint_set.h"
 #include "core/export/failure_export.h"
+#include "core/io/atomic_write.h"
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
 #include "core/perception/sensors.h"
@@ -332,8 +332,7 @@ TrialSummary run_trial(const RunOptions& options) {
   // What `execute --phases result.json` needs to rebuild the executed scene exactly.
   result["perturbation_spec"] = perturbation_to_json(options.perturbation);
   if (!joined.empty()) {
-    joined.write_csv((out_dir / ".trajectory.csv.tmp").string(), joint_column_names());
-    fs::rename(out_dir / ".trajectory.csv.tmp", out_dir / "trajectory.csv");
+    joined.write_csv((out_dir / "trajectory.csv").string(), joint_column_names());
     result["trajectory_file"] = "trajectory.csv";
   }
   if (options.execute && summary.solved && !joined.empty()) {

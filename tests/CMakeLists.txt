@@ -22,19 +22,19 @@ endfunction()
 
 # The subset of the suite CI runs under AddressSanitizer + UndefinedBehaviorSanitizer
 # (`tests/run --asan-ci`: the `asan` preset, build target asan_ci_tests, ctest -L asan-ci): the
-# robot, scene, control, collision, constraints and DMP libraries and their file parsers. The
+# io, robot, scene, control, collision, constraints and DMP libraries and their file parsers. The
 # whole suite under ASan (tests/run --asan) covers more, at a build cost CI cannot pay on every
 # change (issue 10: about 24 s of CPU per ASan object measured, 139 build steps in all).
 set(BACKHOE_ASAN_CI_TESTS
-    robot_test scene_test control_test collision_test collision_backends_test constraints_test
-    dmp_test)
+    io_test robot_test scene_test control_test collision_test collision_backends_test
+    constraints_test dmp_test)
 
 # libFuzzer harnesses in tests/fuzz (clang; the `fuzz` preset). Off: only the fuzz targets and the
 # replay of their regression inputs build, as part of the default suite.
 option(BACKHOE_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
 
 # One folder per area, mirroring the source tree; each registers its own test binaries.
-foreach(area robot scene control collision constraints perception planners sim export bench fuzz)
+foreach(area io robot scene control collision constraints perception planners sim export bench fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/io/atomic_write.h"
+
 namespace backhoe {
 namespace {
 
@@ -238,13 +240,12 @@ double Trajectory::path_length() const {
   return length;
 }
 
-void Trajectory::write_csv(const std::string& path, const std::vector<std::string>& names) const {
+std::string Trajectory::to_csv(const std::vector<std::string>& names) const {
   if (static_cast<int>(names.size()) != dims()) {
-    throw TrajectoryError("write_csv " + path + ": " + std::to_string(names.size()) +
-                          " column names for " + std::to_string(dims()) + " dims");
+    throw TrajectoryError("to_csv: " + std::to_string(names.size()) + " column names for " +
+                          std::to_string(dims()) + " dims");
   }
-  std::ofstream out(path);
-  if (!out) throw TrajectoryError("write_csv: cannot open " + path + " for writing");
+  std::ostringstream out;
   out << "t";
   for (const char* suffix : {"", "_d", "_dd"}) {
     for (const auto& name : names) out << ',' << name << suffix;
@@ -257,10 +258,19 @@ void Trajectory::write_csv(const std::string& path, const std::vector<std::strin
     }
     out << '\n';
   }
-  // The last buffered bytes reach the file only here: unchecked at close, a full disk would
-  // leave a truncated file that reads back as a shorter trajectory.
-  out.flush();
-  if (!out) throw TrajectoryError("write_csv: failed writing " + path);
+  return out.str();
+}
+
+void Trajectory::write_csv(const std::string& path, const std::vector<std::string>& names) const {
+  if (static_cast<int>(names.size()) != dims()) {
+    throw TrajectoryError("write_csv " + path + ": " + std::to_string(names.size()) +
+                          " column names for " + std::to_string(dims()) + " dims");
+  }
+  try {
+    write_atomically(path, to_csv(names));
+  } catch (const std::runtime_error& e) {
+    throw TrajectoryError("write_csv: " + std::string(e.what()));
+  }
 }
 
 Trajectory Trajectory::read_csv(const std::string& path, Space space) {

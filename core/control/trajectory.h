@@ -63,7 +63,11 @@ class Trajectory {
   /// Sum of the Euclidean lengths of the segments between samples (in the trajectory's units).
   double path_length() const;
 
-  /// CSV: header "t,<name0>,...,<nameD-1>,<name0>_d,...,<name0>_dd,..." then one row per sample.
+  /// CSV: header "t,<name0>,...,<nameD-1>,<name0>_d,...,<name0>_dd,..." then one row per sample,
+  /// at 17 significant digits (read_csv gives the same doubles back).
+  std::string to_csv(const std::vector<std::string>& names) const;
+  /// Writes to_csv(names) to `path` atomically (core/io/atomic_write.h): a failed write throws
+  /// TrajectoryError naming the path and leaves neither a truncated file nor a temporary one.
   void write_csv(const std::string& path, const std::vector<std::string>& names) const;
   /// Reads write_csv's format, or positions only ("t,q0,q1,..."), velocities then differentiated.
   static Trajectory read_csv(const std::string& path, Space space = Space::kJoint);

@@ -6,7 +6,7 @@ backhoe_add_library(export
   SOURCES colored_mesh.cpp mesh_io.cpp viewer_page.cpp failure_export.cpp
   DEPS backhoe::perception backhoe::constraints backhoe::collision backhoe::control
        backhoe::scene backhoe::robot)
-target_link_libraries(backhoe_export PRIVATE assimp::assimp nlohmann_json::nlohmann_json
+target_link_libraries(backhoe_export PRIVATE backhoe::io assimp::assimp nlohmann_json::nlohmann_json
                       spdlog::spdlog)
 set(BACKHOE_VIEWER_DIR ${PROJECT_SOURCE_DIR}/bench/viewer)
 target_compile_definitions(backhoe_export PRIVATE BACKHOE_VIEWER_DIR="${BACKHOE_VIEWER_DIR}")

@@ -23,6 +23,7 @@
 #include "core/control/trajectory.h"
 #include "core/export/mesh_io.h"
 #include "core/export/viewer_page.h"
+#include "core/io/atomic_write.h"
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
 #include "core/perception/sensors.h"
@@ -940,7 +941,7 @@ FailureExportResult export_failure(const std::string& trial_dir,
       out.files.front().vertices += layer.vertices.size();
       out.files.front().triangles += layer.triangles.size();
     }
-    write_file_atomically((tmp_dir / "scene.yaml").string(), scene_to_yaml(scene));
+    write_atomically((tmp_dir / "scene.yaml").string(), scene_to_yaml(scene));
     out.files.push_back({"scene.yaml", "",
                          "the scene the trial ran on (" + scene_source +
                              "): `backhoe-bench run --scene failure/scene.yaml` repeats it",
@@ -1009,7 +1010,7 @@ FailureExportResult export_failure(const std::string& trial_dir,
         {"true_positive", out.voxels.true_positive.size()},
         {"false_positive", out.voxels.false_positive.size()},
         {"false_negative", out.voxels.false_negative.size()}};
-    write_file_atomically((tmp_dir / "manifest.json").string(), manifest.dump(2) + "\n");
+    write_atomically((tmp_dir / "manifest.json").string(), manifest.dump(2) + "\n");
     out.files.push_back({"manifest.json", "", "this list", 0, 0});
   } catch (...) {
     fs::remove_all(tmp_dir, ec);

@@ -9,11 +9,12 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+
+#include "core/io/atomic_write.h"
 
 namespace backhoe {
 
@@ -67,24 +68,6 @@ uint8_t to_byte(float v) {
 
 }  // namespace
 
-void write_file_atomically(const std::string& path, const std::string& bytes) {
-  const fs::path target(path);
-  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) throw std::runtime_error("failed writing " + tmp.string());
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot move " + tmp.string() + " to " + path);
-  }
-}
-
 void write_glb(const std::vector<ColoredMesh>& layers, const std::string& path) {
   std::vector<const ColoredMesh*> used;
   std::set<std::string> names;
@@ -135,7 +118,7 @@ void write_glb(const std::vector<ColoredMesh>& layers, const std::string& path) 
     throw std::runtime_error("cannot write " + path +
                              ": assimp glb2 export failed: " + exporter.GetErrorString());
   }
-  write_file_atomically(
+  write_atomically(
       path, std::string(static_cast<const char*>(blob->data), static_cast<size_t>(blob->size)));
 }
 
@@ -166,7 +149,7 @@ void write_ply(const ColoredMesh& mesh, const std::string& path) {
     const int32_t idx[3] = {t[0], t[1], t[2]};
     put(idx, sizeof idx);
   }
-  write_file_atomically(path, out.str());
+  write_atomically(path, out.str());
 }
 
 }  // namespace backhoe

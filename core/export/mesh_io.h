@@ -23,8 +23,4 @@ void write_glb(const std::vector<ColoredMesh>& layers, const std::string& path);
 /// uchar count + int indices). Throws std::runtime_error naming the path on failure.
 void write_ply(const ColoredMesh& mesh, const std::string& path);
 
-/// Writes `bytes` to `path` through a temporary file and a rename. Throws std::runtime_error
-/// naming the path on failure.
-void write_file_atomically(const std::string& path, const std::string& bytes);
-
 }  // namespace backhoe

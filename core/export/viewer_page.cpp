@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "core/export/mesh_io.h"
+#include "core/io/atomic_write.h"
 
 namespace backhoe {
 
@@ -140,8 +140,8 @@ void write_viewer_page(const std::string& out_dir, const std::string& package_di
   replace_all(&page, "@CAPTION@", caption_html);
   replace_all(&page, "@LAYERS@", toggles.str());
   replace_all(&page, "@GLB_BASE64@", base64_encode(glb_bytes));
-  write_file_atomically((fs::path(out_dir) / "viewer.js").string(), read_text(bundle));
-  write_file_atomically((fs::path(out_dir) / "viewer.html").string(), page);
+  write_atomically((fs::path(out_dir) / "viewer.js").string(), read_text(bundle));
+  write_atomically((fs::path(out_dir) / "viewer.html").string(), page);
 }
 
 }  // namespace backhoe

@@ -22,6 +22,7 @@ target_include_directories(backhoe_perception SYSTEM PRIVATE
   ${PCL_INCLUDE_DIRS} ${BACKHOE_OPENCV_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS})
 target_compile_definitions(backhoe_perception PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(backhoe_perception PRIVATE
+  backhoe::io
   ${PCL_LIBRARIES}
   embree ${OCTOMAP_LIBRARIES}
   ${BACKHOE_OPENCV_CALIB3D} ${BACKHOE_OPENCV_IMGPROC} ${BACKHOE_OPENCV_CORE})

@@ -11,12 +11,15 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <unordered_set>
+
+#include "core/io/atomic_write.h"
 
 namespace backhoe {
 
@@ -422,10 +425,11 @@ std::string PerceptionMap::to_bt() const {
 }
 
 void PerceptionMap::write_bt(const std::string& path) const {
-  const std::string bytes = to_bt();
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw std::runtime_error("cannot write the map to '" + path + "'");
+  try {
+    write_atomically(path, to_bt());
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("cannot write the map: " + std::string(e.what()));
+  }
 }
 
 std::string PerceptionMap::to_ot() const {
@@ -804,34 +808,62 @@ FusedCloud raw_fused_cloud(const SensorFrame& frame) {
   return out;
 }
 
+namespace {
+
+// PCL writes the file itself: to a temporary name in the same folder, renamed over `path` only
+// when PCL reports success, so a failed write (a full disk) leaves neither half a cloud nor the
+// temporary file. PCL reports failure by a negative return or by throwing pcl::IOException
+// (raw_fallocate failing on a full disk), whose message does not name the file.
+template <class Save>
+void save_through_temporary(const std::string& path, Save save) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
+  std::error_code ec;
+  std::string failure;
+  try {
+    if (save(tmp.string()) < 0) failure = "PCL's writer failed";
+  } catch (const std::exception& e) {  // pcl::IOException, e.g. on a full disk
+    failure = e.what();
+  }
+  if (!failure.empty()) {
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write the cloud to '" + path + "': " + failure);
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot write the cloud to '" + path + "': " + why);
+  }
+}
+
+}  // namespace
+
 void save_pcd(const FusedCloud& cloud, const std::string& path) {
   const pcl::PointCloud<pcl::PointXYZ> pc = to_pcl(cloud);
   if (pc.empty()) {
     // PCL refuses to write an empty cloud; an empty but valid file is the honest output.
-    std::ofstream out(path);
-    out << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\n"
-           "TYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\n"
-           "DATA ascii\n";
-    if (!out) throw std::runtime_error("cannot write the cloud to '" + path + "'");
+    write_atomically(path,
+                     "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\n"
+                     "SIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\n"
+                     "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
     return;
   }
-  if (pcl::io::savePCDFileBinary(path, pc) < 0) {
-    throw std::runtime_error("cannot write the cloud to '" + path + "'");
-  }
+  save_through_temporary(
+      path, [&](const std::string& tmp) { return pcl::io::savePCDFileBinary(tmp, pc); });
 }
 
 void save_ply(const FusedCloud& cloud, const std::string& path) {
   const pcl::PointCloud<pcl::PointXYZ> pc = to_pcl(cloud);
   if (pc.empty()) {
-    std::ofstream out(path);
-    out << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
-           "property float z\nend_header\n";
-    if (!out) throw std::runtime_error("cannot write the cloud to '" + path + "'");
+    write_atomically(path,
+                     "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\n"
+                     "property float y\nproperty float z\nend_header\n");
     return;
   }
-  if (pcl::io::savePLYFileBinary(path, pc) < 0) {
-    throw std::runtime_error("cannot write the cloud to '" + path + "'");
-  }
+  save_through_temporary(
+      path, [&](const std::string& tmp) { return pcl::io::savePLYFileBinary(tmp, pc); });
 }
 
 }  // namespace backhoe

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "core/io/atomic_write.h"
 #include "core/scene/seed.h"
 #include "planners/task_sequencer.h"
 
@@ -140,8 +141,7 @@ Demonstration read_joint_log(const std::string& path) {
 }
 
 void write_joint_log(const std::string& path, const Demonstration& demo) {
-  std::ofstream out(path);
-  if (!out) throw DemonstrationError(path + ": cannot write");
+  std::ostringstream out;
   out << "# backhoe-bench joint log (format 1): time [s], joint angles [rad]\n";
   for (const auto& [k, v] : demo.meta) out << "# " << k << ": " << v << "\n";
   // 17 significant digits: a log read back gives the same doubles (read_joint_log round trip).
@@ -151,7 +151,11 @@ void write_joint_log(const std::string& path, const Demonstration& demo) {
     for (int j = 0; j < kNumJoints; ++j) out << "," << demo.joints.ys()(i, j);
     out << "\n";
   }
-  if (!out) throw DemonstrationError(path + ": write failed");
+  try {
+    write_atomically(path, out.str());
+  } catch (const std::runtime_error& e) {
+    throw DemonstrationError(e.what());
+  }
 }
 
 std::vector<Demonstration> load_demonstrations(const std::string& dir) {

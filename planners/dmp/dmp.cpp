@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/io/atomic_write.h"
+
 namespace backhoe {
 namespace {
 
@@ -254,10 +256,11 @@ DmpSkill DmpSkill::from_json(const std::string& text_in, const std::string& sour
 }
 
 void DmpSkill::save(const std::string& path) const {
-  std::ofstream out(path);
-  if (!out) throw SkillError(path + ": cannot write");
-  out << to_json() << "\n";
-  if (!out) throw SkillError(path + ": write failed");
+  try {
+    write_atomically(path, to_json() + "\n");
+  } catch (const std::runtime_error& e) {
+    throw SkillError(e.what());
+  }
 }
 
 DmpSkill DmpSkill::load(const std::string& path) {

@@ -4,7 +4,8 @@
 // child process with RLIMIT_FSIZE below the size of results.db and SIGXFSZ ignored, so write()
 // fails with EFBIG part-way through the database, as it does on a full disk. Each must give a
 // clear error naming the path and a non-zero exit, leave no temporary file behind, and leave the
-// results.db of the earlier run intact (sqlite's integrity_check, the same rows).
+// results.db of the earlier run intact (sqlite's integrity_check, the same rows). `perceive` and
+// `compare --update` on a full disk keep their earlier files whole.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -84,6 +85,24 @@ std::map<std::string, std::string> snapshot(const fs::path& dir) {
     if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = read_file(e.path());
   }
   return files;
+}
+
+// The files of `now` that are not as in `before`: changed, added ("+name") or gone ("-name").
+std::vector<std::string> changed_files(const std::map<std::string, std::string>& before,
+                                       const std::map<std::string, std::string>& now) {
+  std::vector<std::string> changed;
+  for (const auto& [name, content] : now) {
+    const auto it = before.find(name);
+    if (it == before.end()) {
+      changed.push_back("+" + name);
+    } else if (it->second != content) {
+      changed.push_back(name);
+    }
+  }
+  for (const auto& [name, content] : before) {
+    if (!now.count(name)) changed.push_back("-" + name);
+  }
+  return changed;
 }
 
 // Files a writer left behind: our ".name.tmp" temporaries and sqlite's journals.
@@ -219,7 +238,7 @@ TEST_F(OutputFaults, ExperimentOnAFullDiskKeepsTheEarlierDatabase) {
   expect_earlier_database(dir);
   EXPECT_THAT(leftovers(dir), ::testing::IsEmpty());
   // Nothing else was truncated either: every file is the earlier run's.
-  EXPECT_TRUE(snapshot(dir) == before);
+  EXPECT_THAT(changed_files(before, snapshot(dir)), ::testing::IsEmpty());
 
   // With room again the same command rewrites the results, and they are the earlier ones.
   const Output again =
@@ -239,7 +258,7 @@ TEST_F(OutputFaults, MergeOnAFullDiskKeepsTheEarlierDatabase) {
   EXPECT_THAT(o.text, HasSubstr((dir / "results.db").string())) << o.text;
   expect_earlier_database(dir);
   EXPECT_THAT(leftovers(dir), ::testing::IsEmpty());
-  EXPECT_TRUE(snapshot(dir) == before);
+  EXPECT_THAT(changed_files(before, snapshot(dir)), ::testing::IsEmpty());
 }
 
 TEST_F(OutputFaults, RunIntoAFolderThatCannotBeCreated) {
@@ -280,11 +299,52 @@ TEST_F(OutputFaults, RunOnAFullDiskKeepsTheEarlierResult) {
     EXPECT_THAT(o.text, HasSubstr(dir.string())) << o.text;
     EXPECT_THAT(o.text, HasSubstr("trajectory.csv")) << o.text;
     EXPECT_THAT(o.text, ::testing::Not(HasSubstr("terminate called")));
-    // (run leaves its partial .trajectory.csv.tmp behind; the results are what matter here.)
-    auto after = snapshot(dir);
-    after.erase(".trajectory.csv.tmp");
-    EXPECT_TRUE(after == before);
+    EXPECT_THAT(leftovers(dir), ::testing::IsEmpty());
+    EXPECT_THAT(changed_files(before, snapshot(dir)), ::testing::IsEmpty());
   }
+}
+
+TEST_F(OutputFaults, PerceiveOnAFullDiskKeepsTheEarlierMapAndClouds) {
+  // perceive writes map.bt (OctoMap's serialisation), the clouds (PCL's writers) and its
+  // summaries. Limits: below the smallest file (map.bt, the first write, fails), and just above
+  // map.bt so the first failure is inside PCL's binary PCD writer.
+  const fs::path dir = root() / "perceive_full";
+  const std::vector<std::string> args = {
+      "perceive", "--scene", std::string(BACKHOE_TEST_DATA_DIR) + "/scenes/runner_tiny.yaml",
+      "--out", dir.string()};
+  const Output first = run_cli(args);
+  ASSERT_EQ(first.exit_code, 0) << first.text;
+  const auto before = snapshot(dir);
+  ASSERT_EQ(before.size(), 6u);
+  const auto map_bytes = fs::file_size(dir / "map.bt");
+  ASSERT_GT(fs::file_size(dir / "cloud_raw.pcd"), map_bytes + 1);
+  for (const rlim_t limit : {rlim_t{64}, static_cast<rlim_t>(map_bytes + 1)}) {
+    SCOPED_TRACE("file size limit " + std::to_string(limit));
+    const Output o = run_cli(args, limit);
+    EXPECT_EQ(o.exit_code, 2) << o.text;
+    EXPECT_THAT(o.text, HasSubstr(dir.string())) << o.text;
+    EXPECT_THAT(o.text, HasSubstr(limit == 64 ? "map.bt" : "cloud_raw.pcd")) << o.text;
+    EXPECT_THAT(o.text, ::testing::Not(HasSubstr("terminate called")));
+    EXPECT_THAT(leftovers(dir), ::testing::IsEmpty());
+    EXPECT_THAT(changed_files(before, snapshot(dir)), ::testing::IsEmpty());
+  }
+}
+
+TEST_F(OutputFaults, CompareUpdateOnAFullDiskKeepsTheEarlierBaseline) {
+  // `compare --update` stores this run's summary as the new baseline: on a full disk the earlier
+  // baseline stays whole.
+  const fs::path baseline = root() / "baseline_full";
+  fs::remove_all(baseline);
+  fs::create_directories(baseline);
+  std::ofstream(baseline / "summary.json") << "{\"earlier\": true}\n";
+  const auto before = snapshot(baseline);
+  const Output o = run_cli({"compare", "--current", (root() / "earlier").string(), "--baseline",
+                            baseline.string(), "--update"},
+                           16);
+  EXPECT_EQ(o.exit_code, 2) << o.text;
+  EXPECT_THAT(o.text, HasSubstr((baseline / "summary.json").string())) << o.text;
+  EXPECT_THAT(leftovers(baseline), ::testing::IsEmpty());
+  EXPECT_THAT(changed_files(before, snapshot(baseline)), ::testing::IsEmpty());
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 namespace backhoe {
 namespace {
@@ -165,6 +166,26 @@ TEST_F(TrajectoryFiles, CsvRoundTripIsExact) {
   EXPECT_EQ(back.ys(), traj.ys());
   EXPECT_EQ(back.yds(), traj.yds());
   EXPECT_EQ(back.ydds(), traj.ydds());
+}
+
+TEST_F(TrajectoryFiles, CsvIsWrittenWholeOrNotAtAll) {
+  const Trajectory traj = sample_exact(example_quintic(), Eigen::VectorXd::LinSpaced(5, 0.0, 1.0));
+  const std::string path = (dir_ / "whole.csv").string();
+  traj.write_csv(path, {"a", "b"});
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), traj.to_csv({"a", "b"}));
+  // Into a folder that does not exist: an error naming the file, and nothing written.
+  const std::string missing = (dir_ / "no_such_folder" / "t.csv").string();
+  try {
+    traj.write_csv(missing, {"a", "b"});
+    FAIL() << "no error";
+  } catch (const TrajectoryError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "no_such_folder"));
+  EXPECT_THROW(traj.to_csv({"a"}), TrajectoryError);
 }
 
 TEST_F(TrajectoryFiles, CsvWithPositionsOnlyIsDifferentiated) {
