@@ -22,8 +22,10 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <utility>
 #include <vector>
 
+#include "core/control/minimum_jerk_path.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
 #include "core/sim/execution.h"
@@ -153,66 +155,43 @@ struct Cycle {
 Cycle truck_loading_cycle(bool with_dig = false) {
   const TaskSequencer sequencer(scene(), robot(), "truck_loading");
   Cycle cycle;
-  Eigen::Vector4d q;
-  bool have_start = false;
-  std::vector<double> ts;
-  std::vector<Eigen::Vector4d> qs;
-  double t = 0.0;
+  std::vector<Eigen::Vector4d> waypoints;
+  std::vector<std::pair<size_t, size_t>> phase_waypoints;  // first and last way-point of a phase
   for (const PhasePlan& phase : sequencer.phases()) {
     std::vector<TaskPose> targets = phase.via_B;
     targets.push_back(phase.goal_B);
     if (phase.spec.kind == PhaseKind::kDig && with_dig) {
-      q = scene().robot.initial_q;
-      have_start = true;
-      ts.push_back(0.0);
-      qs.push_back(q);
+      waypoints.push_back(scene().robot.initial_q);
     } else if (phase.spec.kind == PhaseKind::kDig) {
       // The cycle starts where the dig ends: curled and loaded.
-      q = robot().inverse_kinematics(phase.goal_B, scene().robot.initial_q).q;
-      have_start = true;
-      ts.push_back(0.0);
-      qs.push_back(q);
+      waypoints.push_back(robot().inverse_kinematics(phase.goal_B, scene().robot.initial_q).q);
       continue;
     }
-    if (!have_start) continue;
+    if (waypoints.empty()) continue;
     ExecutionPhase p;
     p.name = phase.spec.name;
     p.kind = phase.spec.kind;
     p.loaded = phase.spec.loaded;
-    p.t_start_s = t;
     p.bucket_terrain_allowed = phase.spec.kind == PhaseKind::kDig;
     if (phase.constraints.bucket_angle) {
       p.band_psi_ref_tol_rad = std::make_pair(phase.constraints.bucket_angle->psi_ref_rad,
                                               phase.constraints.bucket_angle->tolerance_rad);
     }
+    const size_t first = waypoints.size() - 1;
     for (const TaskPose& target : targets) {
-      const Eigen::Vector4d q1 = robot().inverse_kinematics(target, q).q;
-      double duration = 0.5;
-      for (int j = 0; j < 4; ++j) {
-        // Minimum jerk peaks at 1.875 x the mean rate.
-        duration = std::max(
-            duration, 1.875 * std::abs(q1(j) - q(j)) / (0.6 * robot().limits()[j].velocity_rad_s));
-      }
-      const int n = static_cast<int>(std::ceil(duration * 50));
-      for (int i = 1; i <= n; ++i) {
-        Eigen::VectorXd y, yd, ydd;
-        minimum_jerk(q, q1, duration, duration * i / n, &y, &yd, &ydd);
-        ts.push_back(t + duration * i / n);
-        qs.push_back(y);
-      }
-      t += duration;
-      q = q1;
+      waypoints.push_back(robot().inverse_kinematics(target, waypoints.back()).q);
     }
-    p.t_end_s = t;
+    phase_waypoints.emplace_back(first, waypoints.size() - 1);
     cycle.phases.push_back(p);
   }
-  Eigen::VectorXd T(ts.size());
-  Eigen::MatrixXd Q(ts.size(), 4);
-  for (size_t i = 0; i < ts.size(); ++i) {
-    T(i) = ts[i];
-    Q.row(i) = qs[i].transpose();
+  Eigen::Vector4d rate;
+  for (int j = 0; j < 4; ++j) rate(j) = 0.6 * robot().limits()[j].velocity_rad_s;
+  WaypointMotion motion = minimum_jerk_through(waypoints, rate, 0.5);
+  for (size_t i = 0; i < cycle.phases.size(); ++i) {
+    cycle.phases[i].t_start_s = motion.arrival_s[phase_waypoints[i].first];
+    cycle.phases[i].t_end_s = motion.arrival_s[phase_waypoints[i].second];
   }
-  cycle.trajectory = Trajectory::from_positions(T, Q);
+  cycle.trajectory = std::move(motion.trajectory);
   return cycle;
 }
 

@@ -7,7 +7,9 @@
 
 #include <cmath>
 #include <iostream>
+#include <utility>
 
+#include "core/control/minimum_jerk_path.h"
 #include "core/scene/scene.h"
 #include "core/sim/execution.h"
 #include "tests/support/test_worlds.h"
@@ -48,42 +50,21 @@ std::pair<Trajectory, ExecutionPhase> dig_stroke(const Backhoe& robot, const Sce
     EXPECT_TRUE(ik.ok()) << ik.message;
     return Eigen::Vector4d(ik.q);
   };
-  Eigen::Vector4d q = ik_of(targets[0], scene.robot.initial_q);
-  std::vector<double> ts{0.0};
-  std::vector<Eigen::Vector4d> qs{q};
-  double t = 0.0;
+  std::vector<Eigen::Vector4d> waypoints{ik_of(targets[0], scene.robot.initial_q)};
   for (size_t k = 1; k < targets.size(); ++k) {
-    const Eigen::Vector4d q1 = ik_of(targets[k], q);
-    double duration = 1.0;
-    for (int j = 0; j < 4; ++j) {
-      // Minimum jerk peaks at 1.875 x the mean rate.
-      duration = std::max(
-          duration, 1.875 * std::abs(q1(j) - q(j)) / (0.5 * robot.limits()[j].velocity_rad_s));
-    }
-    const int n = static_cast<int>(std::ceil(duration * 50));
-    for (int i = 1; i <= n; ++i) {
-      Eigen::VectorXd y, yd, ydd;
-      minimum_jerk(q, q1, duration, duration * i / n, &y, &yd, &ydd);
-      ts.push_back(t + duration * i / n);
-      qs.push_back(y);
-    }
-    t += duration;
-    q = q1;
+    waypoints.push_back(ik_of(targets[k], waypoints.back()));
   }
-  Eigen::VectorXd T(ts.size());
-  Eigen::MatrixXd Q(ts.size(), 4);
-  for (size_t i = 0; i < ts.size(); ++i) {
-    T(i) = ts[i];
-    Q.row(i) = qs[i].transpose();
-  }
+  Eigen::Vector4d half_rate;
+  for (int j = 0; j < 4; ++j) half_rate(j) = 0.5 * robot.limits()[j].velocity_rad_s;
+  WaypointMotion motion = minimum_jerk_through(waypoints, half_rate, 1.0);
   ExecutionPhase dig;
   dig.name = "dig";
   dig.kind = PhaseKind::kDig;
   dig.loaded = false;
   dig.t_start_s = 0.0;
-  dig.t_end_s = t;
+  dig.t_end_s = motion.arrival_s.back();
   dig.bucket_terrain_allowed = true;
-  return {Trajectory::from_positions(T, Q), dig};
+  return {std::move(motion.trajectory), dig};
 }
 
 SimSettings dig_settings() {
