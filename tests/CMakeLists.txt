@@ -20,6 +20,15 @@ function(backhoe_add_test name)
   endif()
 endfunction()
 
+# GCC 12 with -fsanitize=address warns that std::regex's internal std::function "may be used
+# uninitialized" (a false positive of its inliner, not seen without the sanitizer or with clang):
+# sources that use <regex> compile without that warning in sanitizer builds only.
+function(backhoe_regex_sources)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_FLAGS MATCHES "sanitize=address")
+    set_source_files_properties(${ARGN} PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+  endif()
+endfunction()
+
 # The subset of the suite CI runs under AddressSanitizer + UndefinedBehaviorSanitizer
 # (`tests/run --asan-ci`: the `asan` preset, build target asan_ci_tests, ctest -L asan-ci): the
 # io, robot, scene, control, collision, constraints and DMP libraries and their file parsers. The

@@ -26,3 +26,4 @@ backhoe_add_test(bench_output_faults_test SOURCES output_faults_test.cpp DEPS SQ
 target_compile_definitions(bench_output_faults_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_output_faults_test backhoe-bench)
+backhoe_regex_sources(determinism_test.cpp)

@@ -499,12 +499,21 @@ TEST(Experiment, CrashHangAndMemoryHogAreRecordedAndOthersComplete) {
     EXPECT_EQ(outcome(out, prefix + "test-hang__" + seed), "timeout");
 #if !defined(__SANITIZE_ADDRESS__)
     EXPECT_EQ(outcome(out, prefix + "test-memory__" + seed), "out_of_memory");
+#else
+    EXPECT_EQ(outcome(out, prefix + "test-memory__" + seed), "timeout");
 #endif
   }
   Db db(out / "results.db");
   EXPECT_EQ(db.query("SELECT count(*) FROM runs")[0][0], "4");
+#if !defined(__SANITIZE_ADDRESS__)
   EXPECT_EQ(db.query("SELECT count(*) FROM runs WHERE status=7")[0][0], "2");  // Crash
   EXPECT_EQ(db.query("SELECT count(*) FROM runs WHERE status=4")[0][0], "1");  // Timeout
+#else
+  // Under AddressSanitizer the runner sets no RLIMIT_AS (the shadow memory needs terabytes of
+  // address space): the memory hog runs into the wall-clock limit instead.
+  EXPECT_EQ(db.query("SELECT count(*) FROM runs WHERE status=7")[0][0], "1");  // Crash
+  EXPECT_EQ(db.query("SELECT count(*) FROM runs WHERE status=4")[0][0], "2");  // Timeout
+#endif
   EXPECT_EQ(db.query("SELECT count(*) FROM runs WHERE solved=1")[0][0], "1");
   fs::remove_all(dir);
 }
