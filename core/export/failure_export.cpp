@@ -71,7 +71,7 @@ json read_json(const fs::path& path) {
   if (!in) throw std::runtime_error(path.string() + ": cannot open (is this a trial folder?)");
   try {
     return json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e400
     throw std::runtime_error(path.string() + ": malformed JSON: " + e.what());
   }
 }

@@ -199,7 +199,7 @@ DmpSkill DmpSkill::from_json(const std::string& text_in, const std::string& sour
   json j;
   try {
     j = json::parse(text_in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e400
     throw SkillError(source + ": not JSON: " + e.what());
   }
   const double version = number(j, "version", source);
