@@ -201,6 +201,22 @@ urdf::ModelInterfaceSharedPtr parse_urdf(const std::string& xml, const std::stri
   return model;
 }
 
+/// urdfdom accepts links whose parent chain is a loop when the loop is not reachable from the
+/// root (found by fuzz_urdf: every walk up such a chain would never end). Rejects them, naming
+/// one link of the loop.
+void check_parent_chains(const urdf::ModelInterface& model, const std::string& source) {
+  const size_t n = model.links_.size();
+  for (const auto& [name, link] : model.links_) {
+    size_t steps = 0;
+    for (urdf::LinkConstSharedPtr l = link; l; l = l->getParent()) {
+      if (++steps > n) {
+        fail(source, 0,
+             "link '" + name + "': its parent links form a loop (a URDF must be a tree)");
+      }
+    }
+  }
+}
+
 int link_depth(const urdf::LinkConstSharedPtr& link) {
   int depth = 0;
   for (auto l = link->getParent(); l; l = l->getParent()) ++depth;
@@ -299,6 +315,7 @@ Backhoe Backhoe::from_urdf_string(const std::string& xml, const std::string& sou
   const std::string& src = source_name;
   const XmlLines lines = scan_xml(xml, src);
   const urdf::ModelInterfaceSharedPtr model = parse_urdf(xml, src);
+  check_parent_chains(*model, src);
 
   Backhoe robot;
   robot.name_ = model->getName();

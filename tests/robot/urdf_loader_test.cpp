@@ -221,6 +221,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadUrdf{"missing_limit.urdf", {"joint 'boom'", "no <limit> element"}},
         BadUrdf{"inverted_limits.urdf", {"joint 'bucket'", "lower limit 1.4 rad", ">= upper"}},
         BadUrdf{"zero_velocity.urdf", {"joint 'stick'", "velocity limit 0 rad/s"}},
+        BadUrdf{"parent_loop.urdf", {"link 'orphan'", "parent links form a loop"}},
         BadUrdf{"bad_acceleration.urdf",
                 {"joint 'boom'", "acceleration limit \"-0.4\"", "a number > 0 [rad/s^2]"}},
         BadUrdf{"tilted_swing.urdf", {"joint 'swing'", "vertical"}},
