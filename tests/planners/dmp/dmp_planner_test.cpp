@@ -68,7 +68,9 @@ class DmpPlannerTest : public ::testing::Test {
     goal.pose = robot_.task_pose(q_b_);
     PlanningProblem p(robot_, world, JointState{q_a_}, goal);
     p.kind = PhaseKind::kCarry;
-    p.limits.time_limit_s = 20.0;
+    // Planner limits are wall clock: generous, so a rollout under AddressSanitizer on a loaded
+    // 2-core machine (30 s seen for the whole-arm avoidance test) does not reach it.
+    p.limits.time_limit_s = 120.0;
     return p;
   }
 
