@@ -15,9 +15,26 @@ std::string reason(int error) { return error ? ": " + std::string(std::strerror(
 
 }  // namespace
 
-void write_atomically(const fs::path& path, const std::string& bytes) {
+void write_through_temporary(const fs::path& path,
+                             const std::function<void(const fs::path& tmp)>& write) {
   const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
+  std::error_code ec;
+  try {
+    write(tmp);
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    fs::remove(tmp, ec);
+    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string() + ": " + why);
+  }
+}
+
+void write_atomically(const fs::path& path, const std::string& bytes) {
+  write_through_temporary(path, [&](const fs::path& tmp) {
     errno = 0;
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) {
@@ -30,20 +47,10 @@ void write_atomically(const fs::path& path, const std::string& bytes) {
     out.flush();
     if (!out) {
       const int error = errno;
-      out.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
       throw std::runtime_error("cannot write " + path.string() + ": writing " + tmp.string() +
                                " failed" + reason(error));
     }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    const std::string why = ec.message();
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot move " + tmp.string() + " to " + path.string() + ": " + why);
-  }
+  });
 }
 
 }  // namespace backhoe

@@ -5,6 +5,7 @@
 /// file, a full disk or an unwritable folder is an error naming the path, and no temporary file
 /// is left behind.
 #include <filesystem>
+#include <functional>
 #include <string>
 
 namespace backhoe {
@@ -14,5 +15,12 @@ namespace backhoe {
 /// the disk is full (ENOSPC, or EFBIG past RLIMIT_FSIZE) or the rename fails; the temporary file
 /// (".<name>.tmp" beside `path`) is then removed and an earlier `path` is left as it was.
 void write_atomically(const std::filesystem::path& path, const std::string& bytes);
+
+/// The mechanism under write_atomically, for writers that write a file themselves (PCL's): calls
+/// `write(tmp)` with the temporary path (".<name>.tmp" beside `path`) and renames it over `path`
+/// when `write` returns. When `write` throws, the temporary file is removed and the exception
+/// propagates; a failed rename throws std::runtime_error naming both paths.
+void write_through_temporary(const std::filesystem::path& path,
+                             const std::function<void(const std::filesystem::path& tmp)>& write);
 
 }  // namespace backhoe

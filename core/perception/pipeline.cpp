@@ -810,32 +810,23 @@ FusedCloud raw_fused_cloud(const SensorFrame& frame) {
 
 namespace {
 
-// PCL writes the file itself: to a temporary name in the same folder, renamed over `path` only
-// when PCL reports success, so a failed write (a full disk) leaves neither half a cloud nor the
-// temporary file. PCL reports failure by a negative return or by throwing pcl::IOException
-// (raw_fallocate failing on a full disk), whose message does not name the file.
+// PCL writes the file itself, so it writes the temporary file of core/io's
+// write_through_temporary, renamed over `path` only on success. PCL reports failure by a
+// negative return or by throwing pcl::IOException (raw_fallocate failing on a full disk), whose
+// message does not name the file.
 template <class Save>
 void save_through_temporary(const std::string& path, Save save) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp");
-  std::error_code ec;
-  std::string failure;
-  try {
-    if (save(tmp.string()) < 0) failure = "PCL's writer failed";
-  } catch (const std::exception& e) {  // pcl::IOException, e.g. on a full disk
-    failure = e.what();
-  }
-  if (!failure.empty()) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write the cloud to '" + path + "': " + failure);
-  }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    const std::string why = ec.message();
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write the cloud to '" + path + "': " + why);
-  }
+  write_through_temporary(path, [&](const std::filesystem::path& tmp) {
+    std::string failure;
+    try {
+      if (save(tmp.string()) < 0) failure = "PCL's writer failed";
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+    if (!failure.empty()) {
+      throw std::runtime_error("cannot write the cloud to '" + path + "': " + failure);
+    }
+  });
 }
 
 }  // namespace
