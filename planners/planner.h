@@ -167,6 +167,18 @@ class Planner {
   virtual PlanResult solve(const PlanningProblem& problem) = 0;
   /// Forgets what earlier solves built (roadmaps, caches); solve after clear behaves as new.
   virtual void clear() {}
+  /// Prepares what does not depend on the phase, once per robot and world, before the first
+  /// solve (as OMPL's Planner::setup, which OMPL's Benchmark calls outside the timed solve):
+  /// a model learned offline (the DMP's skills from demonstrations) or a representation of the
+  /// world every query reads (the world's obstacle_field()), in the way the collision worlds
+  /// build their BVHs and distance fields before any planner's clock starts. The trial runner
+  /// times it as the trial's setup time, reported beside the planning times and never in them.
+  /// solve() without setup() does the same work inside its own clock. Throws nothing: what
+  /// fails here fails again in solve(), which reports it. The default does nothing.
+  virtual void setup(const Backhoe& robot, const CollisionWorld& world) {
+    (void)robot;
+    (void)world;
+  }
   ParamSet& params() { return params_; }
   const ParamSet& params() const { return params_; }
 

@@ -198,6 +198,7 @@ void planning_properties(const TrialResult& r, RunProperties* p) {
   }
   const bool solved = r.solved;
   p->set("time", "REAL", time);
+  p->set("setup time", "REAL", r.setup_time_s);
   p->set("solved", solved);
   p->set("graph states", "INTEGER", graph);
   p->set("collision checks", "INTEGER", checks);

@@ -353,6 +353,13 @@ Trajectory plan_phases(const Backhoe& robot, const Scene& scene, Planner& planne
   limits.time_limit_s = options.time_limit_s;
   limits.cpu_time_limit_s = options.cpu_time_limit_s;
   limits.check_limit = options.check_limit;
+  // What does not depend on the phase (learned skills, the world's obstacle field) is prepared
+  // once, outside every phase's planning clock, as the worlds' own BVHs and fields are.
+  const auto t_setup = std::chrono::steady_clock::now();
+  planner.setup(robot, world.planning());
+  result->setup_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
+  spdlog::info("planner setup: {:.4f} s", result->setup_time_s);
   std::string first_failure;
   for (size_t i = 0; i < sequencer.phases().size(); ++i) {
     const PhasePlan& phase = sequencer.phases()[i];

@@ -524,6 +524,7 @@ json to_json(const TrialResult& t) {
       {"solved", t.solved},
       {"path_valid", t.path_valid},
       {"planning_time_s", t.planning_time_s},
+      {"setup_time_s", t.setup_time_s},
       {"cycle_time_s", t.cycle_time_s},
       {"phases", phases},
       {"perturbation", sampled},
@@ -585,6 +586,7 @@ TrialResult trial_result_from_json(const json& j, const std::string& source) {
   r.get("solved", &t.solved);
   r.get("path_valid", &t.path_valid);
   r.get("planning_time_s", &t.planning_time_s);
+  r.get("setup_time_s", &t.setup_time_s);
   r.get("cycle_time_s", &t.cycle_time_s);
   const json& phases = j["phases"];
   for (size_t i = 0; i < phases.size(); ++i) {

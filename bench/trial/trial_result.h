@@ -188,6 +188,9 @@ struct TrialResult {
   bool solved = false;            ///< every phase planned (exact solution)
   bool path_valid = false;        ///< and the joined path passed the dense check
   double planning_time_s = 0.0;
+  /// The planner's setup before the first phase [s] (Planner::setup: learned models, the
+  /// world's obstacle field), not in any planning time.
+  double setup_time_s = 0.0;
   double cycle_time_s = 0.0;  ///< of the joined planned path
   std::vector<PhaseResult> phases;
   std::vector<std::pair<std::string, double>> perturbation;  ///< sampled offsets, by name

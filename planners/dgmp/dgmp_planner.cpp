@@ -210,6 +210,11 @@ std::optional<PlanResult> DgmpPlanner::repair(const PlanningProblem& problem,
   return std::nullopt;
 }
 
+void DgmpPlanner::setup(const Backhoe& robot, const CollisionWorld& world) {
+  prior_.params().set("avoidance", settings_.prior_avoidance);
+  prior_.setup(robot, world);
+}
+
 PlanResult DgmpPlanner::solve(const PlanningProblem& problem) {
   const SolveClock clock(problem);
   Eigen::Vector4d goal_q;

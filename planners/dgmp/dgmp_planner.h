@@ -51,6 +51,8 @@ class DgmpPlanner final : public Planner {
   std::string name() const override { return constrained_ ? "dgmp-constrained" : "dgmp"; }
   PlanResult solve(const PlanningProblem& problem) override;
   void clear() override { repair_.clear(); }
+  /// The prior's setup (DmpPlanner::setup, with the prior's avoidance).
+  void setup(const Backhoe& robot, const CollisionWorld& world) override;
   const DgmpSettings& settings() const { return settings_; }
 
   /// A stretch of the prior to replace: samples a..b (a and b admissible, kept), and the

@@ -1,5 +1,6 @@
 #include "planners/dmp/avoidance.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -113,9 +114,35 @@ ArmAvoidance::ArmAvoidance(const Backhoe& robot, const CollisionWorld& world,
   }
 }
 
+namespace {
+
+// Position Jacobians of points on the arm at one configuration from the tip's geometric
+// Jacobian, computed once: column k of a point p is z_k x (p - o_k) = J_tip,k + z_k x (p - p_tip)
+// (z_k the tip Jacobian's angular column), for the joints that move p's link (joint k moves link
+// frames k + 1 and later, as in Backhoe::geometric_jacobian).
+struct ArmJacobians {
+  ArmJacobians(const Backhoe& robot, const LinkPoses& X)
+      : tip(robot.geometric_jacobian(X, LinkId::kBucketTip)),
+        p_tip(X[static_cast<int>(LinkId::kBucketTip)].translation()) {}
+  Eigen::Matrix<double, 3, 4> position(LinkId link, const Eigen::Vector3d& p_B) const {
+    Eigen::Matrix<double, 3, 4> J = Eigen::Matrix<double, 3, 4>::Zero();
+    const int index = static_cast<int>(link);
+    const Eigen::Vector3d r = p_B - p_tip;
+    for (int k = 0; k < kNumJoints && k + 1 <= index; ++k) {
+      J.col(k) = tip.block<3, 1>(0, k) + tip.block<3, 1>(3, k).cross(r);
+    }
+    return J;
+  }
+  Eigen::Matrix<double, 6, 4> tip;
+  Eigen::Vector3d p_tip;
+};
+
+}  // namespace
+
 Eigen::Vector4d ArmAvoidance::obstacle_qdd(const LinkPoses& X, const Eigen::Vector4d& qd_u,
                                            bool ignore_terrain, CouplingInfo* info) const {
   Eigen::Vector4d qdd = Eigen::Vector4d::Zero();
+  const ArmJacobians jacobians(robot_, X);
   const Eigen::Isometry3d& X_WB = world_.X_WB();
   const Eigen::Matrix3d R_BW = X_WB.linear().transpose();
   const ControlPoint* screened = nullptr;  // the last shape whose root was out of influence
@@ -140,12 +167,13 @@ Eigen::Vector4d ArmAvoidance::obstacle_qdd(const LinkPoses& X, const Eigen::Vect
     info->min_distance_m = std::min(info->min_distance_m, d);
     if (!(d < settings_.influence_m)) continue;
     ++info->points_in_influence;
-    const Eigen::Matrix<double, 3, 4> J = robot_.geometric_jacobian(X, c.link, c.p_L).topRows<3>();
+    const Eigen::Matrix<double, 3, 4> J = jacobians.position(c.link, p_B);
     const Eigen::Vector3d a = repulsion(settings_, d, R_BW * prox.gradient_W, J * qd_u);
     if (a.squaredNorm() == 0.0) continue;
+    // J J^T + mu^2 I is symmetric positive definite (mu > 0): its closed-form 3 x 3 inverse.
     const Eigen::Matrix3d JJt = J * J.transpose() + settings_.damping_mu * settings_.damping_mu *
                                                         Eigen::Matrix3d::Identity();
-    qdd += J.transpose() * JJt.ldlt().solve(a);
+    qdd += J.transpose() * (JJt.inverse() * a);
   }
   return qdd;
 }

@@ -400,6 +400,15 @@ DmpPlanner::DmpPlanner(std::string name, DmpSettings settings)
                          "joint-limit coupling at the limit [rad per canonical time^2]; 0: off");
 }
 
+void DmpPlanner::setup(const Backhoe& robot, const CollisionWorld& world) {
+  try {
+    library(robot);
+  } catch (const std::exception&) {
+    return;  // solve() learns again and reports why it cannot
+  }
+  if (settings_.avoidance.method != "none") world.obstacle_field();
+}
+
 std::string DmpPlanner::learn_key() const {
   std::ostringstream os;
   os << std::setprecision(17) << settings_.demos_dir << "|" << settings_.space << "|"
@@ -429,6 +438,7 @@ const std::vector<SkillEntry>& DmpPlanner::library(const Backhoe& robot) {
     library_ = learn_library(robot, demos, settings_.space, learn, settings_.library == "pooled",
                              settings_.demo_filter_s);
     library_key_ = key;
+    ++times_learned_;
   }
   return library_;
 }
@@ -603,6 +613,7 @@ static void record_rollout(const DmpCandidate& c, const PlanningProblem& problem
 std::optional<PlanResult> DmpPlanner::learned(const PlanningProblem& problem,
                                               const SolveClock& clock, double* learn_s) {
   const double t_learn = clock.elapsed_s();
+  const uint64_t learned_before = times_learned_;
   try {
     if (library(problem.robot).empty()) {
       return clock.fail(
@@ -613,7 +624,8 @@ std::optional<PlanResult> DmpPlanner::learned(const PlanningProblem& problem,
     return clock.fail(PlannerStatus::kAbort,
                       std::string("cannot learn the skill library: ") + e.what());
   }
-  *learn_s = clock.elapsed_s() - t_learn;
+  // Zero when the library was already learned (at setup or by an earlier phase).
+  *learn_s = times_learned_ > learned_before ? clock.elapsed_s() - t_learn : 0.0;
   return std::nullopt;
 }
 

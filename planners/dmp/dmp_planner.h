@@ -157,6 +157,9 @@ class DmpPlanner final : public Planner {
   /// Forgets nothing learned: the skill library is the planner's model, learned once from the
   /// demonstrations (it is relearned when a learning parameter or the robot changes).
   void clear() override {}
+  /// Learns the skill library and, with avoidance on, has the world build its obstacle field
+  /// (Planner::setup).
+  void setup(const Backhoe& robot, const CollisionWorld& world) override;
   const DmpSettings& settings() const { return settings_; }
 
   /// The skill library (learned on first use); throws DemonstrationError / std::exception for
@@ -198,6 +201,7 @@ class DmpPlanner final : public Planner {
   DmpSettings settings_;
   std::vector<SkillEntry> library_;
   std::string library_key_;
+  uint64_t times_learned_ = 0;
 };
 
 /// Learns the skills from joint-log demonstrations, in `space`: one per demonstration, or with

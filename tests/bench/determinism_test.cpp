@@ -49,19 +49,20 @@ bool is_wall_clock_key(const std::string& key) {
   // "roadmap construction time REAL", "query time REAL".
   if (key.size() > 10 && key.compare(key.size() - 10, 10, " time REAL") == 0) return true;
   // summary.json: the median planning time of a group, and the experiment's start date.
-  return key == "planning_time_s" || key == "time_s" || key == "wall_time_s" ||
-         key == "median_time_s" || key == "started_at";
+  return key == "planning_time_s" || key == "setup_time_s" || key == "time_s" ||
+         key == "wall_time_s" || key == "median_time_s" || key == "started_at";
 }
 
 // A column of results.db's runs table that holds a wall-clock figure or a resource measurement
 // of the trial's process. The run properties (bench/results/results_writer.cpp) are "time"
-// (planning time summed over the phases), "wall time", "memory" (peak RSS), "perception time" and
+// (planning time summed over the phases), "setup time" (the planner's, before the phases),
+// "wall time", "memory" (peak RSS), "perception time" and
 // per phase
 // "<phase> time" plus the phase's planner properties ("<phase> simplification time", checked
 // with is_wall_clock_key as in result.json). Everything else (cycle time, spill, ...) is
 // computed from the seed and must repeat. `phases` are the phase names ("dig", ...).
 bool is_wall_clock_column(const std::string& column, const std::set<std::string>& phases) {
-  if (column == "time" || column == "wall_time" || column == "memory" ||
+  if (column == "time" || column == "setup_time" || column == "wall_time" || column == "memory" ||
       column == "perception_time") {
     return true;
   }

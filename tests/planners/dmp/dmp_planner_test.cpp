@@ -266,6 +266,41 @@ TEST_F(DmpPlannerTest, ThePhasesViaPointsArePassed) {
   }
 }
 
+TEST_F(DmpPlannerTest, SetupMovesLearningAndTheFieldOutOfTheSolveAndChangesNoPath) {
+  // Planner::setup learns the skills and has the world build its obstacle field; a solve after
+  // it learns nothing and plans the same path as a solve without it.
+  const std::string dir = demo_dir("line");
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  X_WO.translation() = Eigen::Vector3d(4.0, 3.0, 0.5);
+  TriangleMesh box = sphere_mesh(0.5, X_WO);
+  box.name = "ball";
+  box.category = "box";
+  const FclSceneWorld cold(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground(), box});
+  const PlanResult without = planner(dir, "volumetric")->solve(problem(cold));
+  ASSERT_EQ(without.status, PlannerStatus::kExactSolution) << without.message;
+  EXPECT_GT(without.stats.properties.at("skill learning time REAL"), 0.0);
+
+  const FclSceneWorld warm(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground(), box});
+  auto prepared = planner(dir, "volumetric");
+  prepared->setup(robot_, warm);
+  const PlanResult with = prepared->solve(problem(warm));
+  ASSERT_EQ(with.status, PlannerStatus::kExactSolution) << with.message;
+  EXPECT_EQ(with.stats.properties.at("skill learning time REAL"), 0.0);
+  ASSERT_EQ(with.path.size(), without.path.size());
+  EXPECT_EQ((with.path.ys() - without.path.ys()).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(with.path.duration(), without.path.duration());
+
+  // Unusable demonstrations: setup does not throw, and the solve still reports why.
+  const fs::path bad = fs::path(::testing::TempDir()) / "dmp_bad_setup";
+  fs::create_directories(bad);
+  std::ofstream(bad / "x_dig_01.csv") << "0,0,0.5,1.5,0.3\n0.1,0,0.5,1.5\n";
+  auto broken = planner(bad.string(), "volumetric");
+  EXPECT_NO_THROW(broken->setup(robot_, warm));
+  const PlanResult r = broken->solve(problem(warm));
+  EXPECT_EQ(r.status, PlannerStatus::kAbort);
+  EXPECT_THAT(r.message, HasSubstr("x_dig_01.csv: line 2 (row 2)"));
+}
+
 TEST_F(DmpPlannerTest, BadDemonstrationsAreAnAbortNamingTheFile) {
   const fs::path dir = fs::path(::testing::TempDir()) / "dmp_bad";
   fs::create_directories(dir);
