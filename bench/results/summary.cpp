@@ -41,7 +41,7 @@ double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
 
 // Per (experiment, planner): rates over its runs, execution figures over its executed runs.
 GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
-  std::vector<double> times, spill, tilt, cycle, fill, delivered, spilled, productivity;
+  std::vector<double> times, setups, spill, tilt, cycle, fill, delivered, spilled, productivity;
   double solved = 0, valid = 0, exec_ok = 0;
   GroupSummary g;
   g.experiment = e.name;
@@ -56,7 +56,10 @@ GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
     solved += get("solved BOOLEAN");
     valid += get("solved BOOLEAN") * get("path valid BOOLEAN");
     if (!p.has_result[i]) ++g.crashed_or_timeout;
-    if (get("solved BOOLEAN") > 0) times.push_back(get("time REAL"));
+    if (get("solved BOOLEAN") > 0) {
+      times.push_back(get("time REAL"));
+      setups.push_back(get("setup time REAL"));
+    }
     if (!p.executions[i]) continue;
     const TrialExecution& x = *p.executions[i];
     ++g.executed_runs;
@@ -78,6 +81,7 @@ GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
   g.path_valid_rate = valid / n;
   if (g.executed_runs) g.execution_success_rate = exec_ok / n;
   g.median_time_s = finite(median(times));
+  g.median_setup_s = finite(median(setups));
   g.mean_spill_fraction = finite(mean(spill));
   g.mean_max_tilt_violation_deg = finite(mean(tilt));
   g.median_cycle_time_s = finite(median(cycle));
@@ -125,14 +129,14 @@ std::string summary_table(const std::vector<GroupSummary>& groups) {
                     g.execution_success_rate ? cell(100.0 * *g.execution_success_rate, 0, "%")
                                              : std::string("-"),
                     std::to_string(g.crashed_or_timeout), optional_cell(g.median_time_s, 4),
-                    optional_cell(g.mean_spill_fraction, 3),
+                    optional_cell(g.median_setup_s, 3), optional_cell(g.mean_spill_fraction, 3),
                     optional_cell(g.mean_max_tilt_violation_deg, 2),
                     optional_cell(g.median_cycle_time_s, 2)});
   }
-  return markdown_table(
-      {"experiment", "planner", "runs", "solved", "path valid", "executed ok", "crashed/timeout",
-       "median time [s]", "mean spill", "mean max tilt [deg]", "median cycle [s]"},
-      rows);
+  return markdown_table({"experiment", "planner", "runs", "solved", "path valid", "executed ok",
+                         "crashed/timeout", "median time [s]", "median setup [s]", "mean spill",
+                         "mean max tilt [deg]", "median cycle [s]"},
+                        rows);
 }
 
 std::string soil_table(const std::vector<GroupSummary>& groups) {
@@ -168,6 +172,7 @@ json to_json(const GroupSummary& g) {
           {"executed_runs", g.executed_runs},
           {"crashed_or_timeout", g.crashed_or_timeout},
           {"median_time_s", optional_json(g.median_time_s)},
+          {"median_setup_s", optional_json(g.median_setup_s)},
           {"mean_spill_fraction", optional_json(g.mean_spill_fraction)},
           {"mean_max_tilt_violation_deg", optional_json(g.mean_max_tilt_violation_deg)},
           {"median_cycle_time_s", optional_json(g.median_cycle_time_s)},
@@ -205,6 +210,7 @@ GroupSummary group_summary_from_json(const json& j, const std::string& where) {
   g.path_valid_rate = number("path_valid_rate").value_or(0);
   g.execution_success_rate = number("execution_success_rate");
   g.median_time_s = number("median_time_s");
+  g.median_setup_s = number("median_setup_s");
   g.mean_spill_fraction = number("mean_spill_fraction");
   g.mean_max_tilt_violation_deg = number("mean_max_tilt_violation_deg");
   g.median_cycle_time_s = number("median_cycle_time_s");

@@ -25,6 +25,9 @@ struct GroupSummary {
   double solved_rate = 0.0, path_valid_rate = 0.0;
   std::optional<double> execution_success_rate, median_time_s, mean_spill_fraction,
       mean_max_tilt_violation_deg, median_cycle_time_s;
+  /// Median of the planner's setup before the phases [s] (Planner::setup: learned skills, the
+  /// world's obstacle field; not in median_time_s), over the solved runs.
+  std::optional<double> median_setup_s;
   std::optional<double> mean_fill_factor;          ///< of the dig runs: scooped / bucket volume
   std::optional<double> mean_delivered_volume_m3;  ///< bulk soil delivered per cycle [m^3]
   std::optional<double> mean_spilled_volume_m3;    ///< bulk soil spilled per cycle [m^3]

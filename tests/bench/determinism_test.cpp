@@ -50,7 +50,8 @@ bool is_wall_clock_key(const std::string& key) {
   if (key.size() > 10 && key.compare(key.size() - 10, 10, " time REAL") == 0) return true;
   // summary.json: the median planning time of a group, and the experiment's start date.
   return key == "planning_time_s" || key == "setup_time_s" || key == "time_s" ||
-         key == "wall_time_s" || key == "median_time_s" || key == "started_at";
+         key == "wall_time_s" || key == "median_time_s" || key == "median_setup_s" ||
+         key == "started_at";
 }
 
 // A column of results.db's runs table that holds a wall-clock figure or a resource measurement
