@@ -229,6 +229,10 @@ void execution_properties(const std::optional<TrialExecution>& ex, RunProperties
   p->set("tracking rms", "REAL", e.tracking_rms_rad);
   p->set("cycle time", "REAL", e.cycle_time_s);
   p->set("energy", "REAL", e.energy_j);
+  // Simulated seconds per wall-clock second of the execution (a wall-clock figure: it varies
+  // with the machine and its load, as "wall time" does).
+  p->set("real time factor", "REAL",
+         ex && e.wall_time_s > 0.0 ? e.simulated_time_s / e.wall_time_s : 0.0);
   p->set("min clearance", "REAL", ex ? e.min_clearance_m : 0.0);
   p->set("executed collision", e.executed_collision);
   p->set("execution success", ex.has_value() && e.failure == TrialFailure::kNone);

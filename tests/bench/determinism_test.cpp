@@ -64,7 +64,7 @@ bool is_wall_clock_key(const std::string& key) {
 // computed from the seed and must repeat. `phases` are the phase names ("dig", ...).
 bool is_wall_clock_column(const std::string& column, const std::set<std::string>& phases) {
   if (column == "time" || column == "setup_time" || column == "wall_time" || column == "memory" ||
-      column == "perception_time") {
+      column == "perception_time" || column == "real_time_factor") {
     return true;
   }
   if (column == "simplification_time") return true;  // summed over the phases
