@@ -21,6 +21,8 @@ PACKAGES=(
   libassimp-dev assimp-utils       # failure meshes (glTF export); tests load them in a real importer
   libpng-dev                       # tests: reading the viewer screenshot
   python3-matplotlib               # report plots, run by /usr/bin/python3
+  libcmark-gfm-dev libcmark-gfm-extensions-dev  # report: Markdown (GFM tables) to HTML
+  libfmt-dev                       # report: number formatting
   ompl-demos                       # tests: OMPL's ompl_benchmark_statistics log parser
   r-base-core r-cran-shiny r-cran-shinyjs r-cran-dplyr r-cran-dbplyr r-cran-rsqlite r-cran-tidyr
   r-cran-ggplot2 r-cran-hmisc r-cran-markdown  # tests: Planner Arena's R server (below)

@@ -36,6 +36,9 @@ backhoe_add_test(bench_results_summary_test SOURCES results_summary_test.cpp
        SQLite::SQLite3)
 target_compile_definitions(bench_results_summary_test PRIVATE
   BACKHOE_SCENES_DIR="${BACKHOE_SCENES_DIR}")
+# The report's statistics against scipy's values: Wilson, bootstrap, McNemar, Wilcoxon (issue 19).
+backhoe_add_test(bench_report_statistics_test SOURCES report_statistics_test.cpp
+  DEPS backhoe::bench_report)
 # Issue 23's attacks on the experiment folder and the input files, as tables: locks, identities,
 # duplicate trial ids, outside signals and exit statuses, ranges, node budget, cost caps, URDF
 # numbers, scene check of via points and the undercarriage.
