@@ -39,6 +39,9 @@ target_compile_definitions(bench_results_summary_test PRIVATE
 # The report's statistics against scipy's values: Wilson, bootstrap, McNemar, Wilcoxon (issue 19).
 backhoe_add_test(bench_report_statistics_test SOURCES report_statistics_test.cpp
   DEPS backhoe::bench_report)
+# The report on a two-scene fixture: intervals, paired tests, figures, failure pages (issue 19).
+backhoe_add_test(bench_report_test SOURCES report_test.cpp
+  DEPS backhoe::bench_results backhoe::bench_report backhoe::bench_trial backhoe::io)
 # Issue 23's attacks on the experiment folder and the input files, as tables: locks, identities,
 # duplicate trial ids, outside signals and exit statuses, ranges, node budget, cost caps, URDF
 # numbers, scene check of via points and the undercarriage.

@@ -451,6 +451,20 @@ void ExperimentTest::ReportHasPlotsEmbedded() {
   EXPECT_THAT(html, HasSubstr("Bucket angle over time"));
   EXPECT_TRUE(fs::is_regular_file(*dir_ / "full" / "report.md"));
   EXPECT_TRUE(fs::is_regular_file(*dir_ / "full" / "plots" / "time.png"));
+  // One bucket-angle figure per experiment, drawn from the trial folders' trajectories, and a
+  // failure page per experiment.
+  const nlohmann::json plots =
+      nlohmann::json::parse(std::ifstream(*dir_ / "full" / "plots" / "plots.json"));
+  size_t buckets = 0;
+  for (const auto& p : plots["plots"]) {
+    const std::string file = p["file"].get<std::string>();
+    if (file.rfind("bucket_angle_", 0) != 0) continue;
+    ++buckets;
+    EXPECT_TRUE(fs::is_regular_file(*dir_ / "full" / "plots" / file)) << file;
+  }
+  EXPECT_GE(buckets, 1u) << plots.dump();
+  EXPECT_TRUE(fs::is_directory(*dir_ / "full" / "failures"));
+  EXPECT_THAT(html, HasSubstr("href=\"failures/"));
 }
 
 TEST(Experiment, RunWritesOmplLogDatabaseReportAndResumesShardsMerges) {

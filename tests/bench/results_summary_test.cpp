@@ -139,8 +139,9 @@ TEST_F(ResultsSummary, SoilFiguresPerPlannerComeThroughTheCodecIntoSummaryAndRep
   ASSERT_EQ(run_report(dir_.string(), out), 0) << out.str();
   const std::string html = read_text(dir_ / "report.html");
   EXPECT_THAT(html, HasSubstr("Soil moved"));
-  EXPECT_THAT(html, HasSubstr("<td>dig</td><td>2</td><td>2</td><td>0.600</td><td>0.5000</td>"
-                              "<td>72.0</td><td>0.050</td><td>0.0300</td>"));
+  // (cmark-gfm writes one cell a line.)
+  EXPECT_THAT(html, HasSubstr("<td>dig</td>\n<td>2</td>\n<td>2</td>\n<td>0.600</td>\n"
+                              "<td>0.5000</td>\n<td>72.0</td>\n<td>0.050</td>\n<td>0.0300</td>"));
 }
 
 // The README's "Adding a metric" recipe for a planner's own figure: the planner sets
