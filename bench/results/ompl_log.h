@@ -33,6 +33,11 @@ struct OmplLogPlanner {
 struct OmplLogExperiment {
   std::string name;
   std::vector<std::array<std::string, 3>> properties;  // name, TYPE, value
+  /// Every property the trials of the experiment must agree on (properties, scene file, memory
+  /// limit), as the first trial has them.
+  std::vector<std::array<std::string, 3>> check_properties;
+  /// The backhoe-bench versions that wrote the runs, joined by '+' (this build's when none).
+  std::string version;
   std::string setup;
   uint64_t seed = 0;
   double time_limit_s = 0.0;
@@ -43,7 +48,10 @@ struct OmplLogExperiment {
 };
 
 /// The OMPL experiments of the records (by trial.json "experiment_key") with their planners (by
-/// "planner_label"), in the order they first appear; `experiment` is experiment.json.
+/// "planner_label"), in the order they first appear; `experiment` is experiment.json. Throws
+/// std::runtime_error naming both trials and the property when two trials of one experiment
+/// disagree on an experiment property, or one label names two planners (a folder merged from
+/// shards of different settings); planner parameters that differ between runs are combined.
 std::vector<OmplLogExperiment> group_ompl_experiments(const std::vector<TrialRecord>& records,
                                                       const nlohmann::json& experiment);
 

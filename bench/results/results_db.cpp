@@ -124,7 +124,7 @@ int64_t insert_experiment(Db* db, const OmplLogExperiment& e, const std::string&
   for (size_t i = 1; i < cols.size(); ++i) sql += ",?";
   sql += ")";
   sqlite3_stmt* s = db->prepare(sql);
-  const std::string version = std::string("backhoe-bench ") + BACKHOE_VERSION;
+  const std::string version = "backhoe-bench " + e.version;
   const std::string seed = std::to_string(e.seed);
   const std::string cpu = cpu_info();
   sqlite3_bind_text(s, 1, e.name.c_str(), -1, SQLITE_TRANSIENT);

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "bench/results/experiment_identity.h"
+#include "bench/results/ompl_log.h"
 #include "bench/results/results_writer.h"
 #include "core/io/atomic_write.h"
 #include "core/io/folder_lock.h"
@@ -46,6 +47,18 @@ ResultsSummary merge_results(const std::string& out_dir, const std::vector<std::
     check_same(in, true);
   }
   if (fs::exists(root)) check_same(root, false);
+  // The trials of every input (and of a folder merged into again) must agree on their
+  // experiments' properties and planner names (group_ompl_experiments throws naming the two
+  // trials and the property): checked before anything is copied, so a refused merge leaves the
+  // output folder as it was.
+  {
+    std::vector<TrialRecord> all;
+    if (fs::is_directory(root / "trials")) all = load_trial_records(out_dir);
+    for (const std::string& in : inputs) {
+      for (TrialRecord& r : load_trial_records(in)) all.push_back(std::move(r));
+    }
+    group_ompl_experiments(all, experiment.value_or(nlohmann::json::object()));
+  }
   fs::create_directories(root);
   const FolderLock lock(root, "merge: result folder");
   fs::create_directories(root / "trials");

@@ -42,6 +42,9 @@ backhoe_add_test(bench_report_statistics_test SOURCES report_statistics_test.cpp
 # The report on a two-scene fixture: intervals, paired tests, figures, failure pages (issue 19).
 backhoe_add_test(bench_report_test SOURCES report_test.cpp
   DEPS backhoe::bench_results backhoe::bench_report backhoe::bench_trial backhoe::io)
+# Merged shards: experiment properties checked, planner parameters and versions combined.
+backhoe_add_test(bench_results_merge_test SOURCES results_merge_test.cpp
+  DEPS backhoe::bench_results backhoe::bench_trial backhoe::io)
 # Issue 23's attacks on the experiment folder and the input files, as tables: locks, identities,
 # duplicate trial ids, outside signals and exit statuses, ranges, node budget, cost caps, URDF
 # numbers, scene check of via points and the undercarriage.
