@@ -759,14 +759,30 @@ size_t write_failure_page(const fs::path& dir, const Experiment& e, const Regene
                                : "did not plan every phase with a path that passed the dense check",
                     source);
   std::map<std::string, std::map<std::string, size_t>> modes;
-  std::vector<const ReportRun*> failed;
+  std::vector<const ReportRun*> failed, listed;
+  // A successful run whose failure meshes the trial exported anyway (run's export verdict: a
+  // planned path outside the bucket band, spill over the threshold) is listed too, with the
+  // export's reason.
+  std::map<const ReportRun*, std::string> flagged;
   for (const ReportRun* r : e.runs) {
-    if (success(e, *r)) continue;
+    const fs::path manifest = dir / "trials" / r->trial_id / "failure" / "manifest.json";
+    if (success(e, *r)) {
+      if (!fs::is_regular_file(manifest)) continue;
+      const json m = json::parse(read_text(manifest), nullptr, false);
+      flagged[r] = m.is_object() ? m.value("reason", std::string("flagged")) : "flagged";
+      listed.push_back(r);
+      continue;
+    }
     failed.push_back(r);
+    listed.push_back(r);
     ++modes[r->planner][r->failure];
   }
-  md += fmt::format("{} of {} runs failed.\n\n", failed.size(), e.runs.size());
-  if (!failed.empty()) {
+  md += fmt::format("{} of {} runs failed.{}\n\n", failed.size(), e.runs.size(),
+                    flagged.empty() ? ""
+                                    : fmt::format(" {} more succeeded but were flagged by the "
+                                                  "failure export (its reason is listed).",
+                                                  flagged.size()));
+  if (!listed.empty()) {
     md += "| planner | runs | failed | failure modes |\n|---|---|---|---|\n";
     for (const Group& g : e.groups) {
       std::string text;
@@ -780,7 +796,7 @@ size_t write_failure_page(const fs::path& dir, const Experiment& e, const Regene
     }
     bool any_missing = false;
     std::string rows;
-    for (const ReportRun* r : failed) {
+    for (const ReportRun* r : listed) {
       const fs::path viewer = dir / "trials" / r->trial_id / "failure" / "viewer.html";
       std::string where;
       if (fs::is_regular_file(viewer)) {
@@ -790,9 +806,11 @@ size_t write_failure_page(const fs::path& dir, const Experiment& e, const Regene
         where = fmt::format("`backhoe-bench export --trial {}/trials/{}`", regen.local_dir,
                             r->trial_id);
       }
-      rows +=
-          fmt::format("| {} | {} | {} | {} | {} | {} |\n", md_text(r->trial_id),
-                      md_text(r->planner), r->seed, md_text(r->failure), md_text(r->status), where);
+      const auto f = flagged.find(r);
+      rows += fmt::format(
+          "| {} | {} | {} | {} | {} | {} |\n", md_text(r->trial_id), md_text(r->planner), r->seed,
+          f == flagged.end() ? md_text(r->failure) : "none; flagged: " + md_text(f->second),
+          md_text(r->status), where);
     }
     if (any_missing) {
       md += fmt::format(

@@ -120,6 +120,11 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
   const fs::path viewer = dir_ / "trials" / "alpha__exact__ideal__rrt__s4" / "failure";
   fs::create_directories(viewer);
   write_atomically(viewer / "viewer.html", "<html></html>\n");
+  // A successful trial the failure export flagged anyway is listed with the export's reason.
+  const fs::path flagged = dir_ / "trials" / "alpha__exact__ideal__dmp__s1" / "failure";
+  fs::create_directories(flagged);
+  write_atomically(flagged / "manifest.json",
+                   json({{"reason", "tilt: carry: bucket angle outside its band"}}).dump());
 
   std::ostringstream out;
   ASSERT_EQ(run_report(dir_.string(), out, {7, 500}), 0) << out.str();
@@ -156,7 +161,9 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
 
   // A failure page per experiment: alpha lists rrt's seven, beta dmp's four.
   const std::string alpha = read_text(dir_ / "failures" / "alpha_exact_ideal.md");
-  EXPECT_THAT(alpha, HasSubstr("7 of 18 runs failed."));
+  EXPECT_THAT(alpha, HasSubstr("7 of 18 runs failed. 1 more succeeded but were flagged"));
+  EXPECT_THAT(alpha, HasSubstr("| alpha__exact__ideal__dmp__s1 | dmp | 1 | none; flagged: tilt: "
+                               "carry: bucket angle outside its band |"));
   EXPECT_THAT(alpha, HasSubstr("| rrt | 9 | 7 | collision 7 |"));
   EXPECT_THAT(alpha, HasSubstr("[viewer](../trials/alpha__exact__ideal__rrt__s4/failure/"
                                "viewer.html)"));
@@ -164,7 +171,7 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
                                "results/local/fixture/trials/alpha__exact__ideal__rrt__s3`"));
   EXPECT_THAT(alpha,
               HasSubstr("backhoe-bench experiment fixture.yaml --out results/local/fixture"));
-  EXPECT_THAT(alpha, Not(HasSubstr("__s1 |")));  // seeds 1 and 2 of rrt succeeded
+  EXPECT_THAT(alpha, Not(HasSubstr("rrt__s1 |")));  // seeds 1 and 2 of rrt succeeded
   const std::string beta = read_text(dir_ / "failures" / "beta_exact_ideal.md");
   EXPECT_THAT(beta, HasSubstr("4 of 18 runs failed."));
   EXPECT_THAT(beta, HasSubstr("beta__exact__ideal__dmp__s9"));
