@@ -214,6 +214,9 @@ def main():
                           "Fill factor (executed runs of digging experiments)", "fill.png",
                           out_dir, made, skipped)
         if data["executed"]:
+            metric_figure(data, "spill", "spill fraction",
+                          "Spill fraction, executed in Bullet", "spill.png", out_dir, made,
+                          skipped)
             metric_figure(data, "tilt", "max tilt violation [deg]",
                           "Maximum bucket tilt violation, executed", "tilt.png", out_dir, made,
                           skipped)

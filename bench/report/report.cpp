@@ -243,6 +243,7 @@ const std::vector<MetricSpec>& metric_specs() {
       {"planned_cycle", "planned cycle time", "cycle time, planned [s]", Of::kSolved, 1.0},
       {"length", "solution length", "path length [rad]", Of::kSolved, 1.0},
       {"fill", "fill factor", "fill factor", Of::kDug, 1.0},
+      {"spill", "spill fraction", "spill fraction, executed", Of::kExecuted, 1.0},
       {"tilt", "max tilt violation", "max tilt violation, executed [deg]", Of::kExecuted,
        180.0 / M_PI},
       {"planned_tilt", "planned max tilt violation", "max band violation, planned [deg]",
@@ -344,7 +345,6 @@ std::vector<Experiment> experiments_from_summary(const std::vector<GroupSummary>
     g.execution_ok = rate(count(s.execution_success_rate.value_or(0.0)), s.runs);
     g.metrics["time"].median = s.median_time_s;
     g.metrics["cycle"].median = s.median_cycle_time_s;
-    g.metrics["fill"].median = s.mean_fill_factor;  // a mean: the summary keeps no median
     e.groups.push_back(std::move(g));
   }
   return out;
@@ -448,16 +448,20 @@ std::string num(double v) {
   return fmt::format("{:.3g}", v);
 }
 
+// A value and its interval break, if the column is narrow, only before the bracket: the spaces
+// inside either are no-break spaces (U+00A0), which report.md shows as spaces.
+constexpr const char* kNbsp = "\u00a0";
+
 std::string rate_text(const Rate& r) {
   if (r.n == 0) return "-";
-  return fmt::format("{:.0f} % [{:.0f}, {:.0f}]", 100.0 * static_cast<double>(r.k) / r.n,
-                     100.0 * r.ci.lo, 100.0 * r.ci.hi);
+  return fmt::format("{:.0f}{}% [{:.0f},{}{:.0f}]", 100.0 * static_cast<double>(r.k) / r.n, kNbsp,
+                     100.0 * r.ci.lo, kNbsp, 100.0 * r.ci.hi);
 }
 
 std::string median_text(const Median& m) {
   if (!m.median) return "-";
   if (!m.ci) return num(*m.median);
-  return fmt::format("{} [{}, {}]", num(*m.median), num(m.ci->lo), num(m.ci->hi));
+  return fmt::format("{} [{},{}{}]", num(*m.median), num(m.ci->lo), kNbsp, num(m.ci->hi));
 }
 
 std::string p_text(double p) { return p < 1e-4 ? fmt::format("{:.1e}", p) : num(p); }
@@ -567,7 +571,7 @@ std::string markdown_to_html(const std::string& md, const fs::path& base,
          "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:auto;"
          "padding:0 12px;font-size:15px;line-height:1.4}table{border-collapse:collapse;"
          "margin:8px 0;display:block;overflow-x:auto}td,th{border:1px solid #bbb;padding:3px 7px;"
-         "font-size:14px}td{white-space:nowrap}"
+         "font-size:14px}"
          "th{background:#f2f2f2}code{font-size:13px;background:#f6f6f6}img{max-width:100%}"
          "</style></head><body>\n" +
          html + "</body></html>\n";
@@ -895,11 +899,16 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
 
   std::string md = fmt::format("# Experiment {}\n\n{}\n\n", md_text(name),
                                md_text(experiment.value("description", std::string())));
+  std::string files;
+  for (const auto& [f, what] : {std::pair<const char*, const char*>{"logs", "OMPL logs in `logs/`"},
+                                {"results.db", "Planner Arena database `results.db`"},
+                                {"summary.json", "`summary.json`"}}) {
+    if (fs::exists(dir / f)) files += (files.empty() ? " " : ", ") + std::string(what);
+  }
   md += fmt::format(
-      "{} runs of `{}` in {} experiment{} ({} crashed, timed out or failed to run). {} OMPL logs "
-      "in `logs/`, Planner Arena database `results.db`, `summary.json` where the folder has "
-      "them.\n\n",
-      total_runs, file, experiments.size(), experiments.size() == 1 ? "" : "s", not_ok, source);
+      "{} runs of `{}` in {} experiment{} ({} crashed, timed out or failed to run). {}{}\n\n",
+      total_runs, file, experiments.size(), experiments.size() == 1 ? "" : "s", not_ok, source,
+      files.empty() ? "" : files + ".");
   md += fmt::format(
       "**How to read it.** Rates are of all runs of a planner, with 95 % Wilson score intervals "
       "in brackets. Medians are of the runs that got there (planning time and path length of the "
@@ -918,6 +927,13 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
         "are shown instead.\n\n";
   }
 
+  // Pages of an earlier report (an experiment no longer in the folder) would linger.
+  if (fs::is_directory(dir / "failures")) {
+    for (const auto& f : fs::directory_iterator(dir / "failures")) {
+      const std::string ext = f.path().extension().string();
+      if (ext == ".md" || ext == ".html") fs::remove(f.path());
+    }
+  }
   md += "## Per experiment\n\n";
   std::vector<std::pair<std::string, size_t>> failure_pages;
   for (const Experiment& e : experiments) {

@@ -27,6 +27,14 @@ using ::testing::Not;
 namespace backhoe {
 namespace {
 
+// A page with the report's no-break spaces (U+00A0, between a value and its unit or inside an
+// interval) as spaces.
+std::string plain(const fs::path& file) {
+  std::string s = read_text(file);
+  for (size_t at; (at = s.find("\u00a0")) != std::string::npos;) s.replace(at, 2, " ");
+  return s;
+}
+
 // Hollander and Wolfe's paired data (Wilcoxon exact p = 0.0390625, statistic 5; scipy agrees,
 // tests/bench/report_statistics_test.cpp) as the planning times of dmp and rrt on seeds 1..9.
 constexpr double kDmpTime[] = {1.83, 0.50, 1.62, 2.48, 1.68, 1.88, 1.55, 3.06, 1.30};
@@ -128,7 +136,7 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
 
   std::ostringstream out;
   ASSERT_EQ(run_report(dir_.string(), out, {7, 500}), 0) << out.str();
-  const std::string md = read_text(dir_ / "report.md");
+  const std::string md = plain(dir_ / "report.md");
   expect_tables(md);
   EXPECT_THAT(md, HasSubstr("Built from the trial folders"));
   EXPECT_THAT(md, HasSubstr("500 resamples, seeded from report seed 7"));
@@ -152,7 +160,7 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
                 std::string::npos,
             true)
       << plots["skipped"].dump();
-  const std::string html = read_text(dir_ / "report.html");
+  const std::string html = plain(dir_ / "report.html");
   EXPECT_THAT(html, HasSubstr("<img src=\"data:image/png;base64,"));
   EXPECT_THAT(html, HasSubstr("<table>"));
   EXPECT_THAT(html, HasSubstr("<td>22 % [6, 55]</td>"));
@@ -181,7 +189,7 @@ TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
   // The same data and seed give the same report.
   std::ostringstream again;
   ASSERT_EQ(run_report(dir_.string(), again, {7, 500}), 0);
-  EXPECT_EQ(read_text(dir_ / "report.md"), md);
+  EXPECT_EQ(plain(dir_ / "report.md"), md);
 }
 
 TEST_F(Report, ACommittedFolderWithoutTrialFoldersIsReportedFromItsDatabase) {
@@ -193,7 +201,7 @@ TEST_F(Report, ACommittedFolderWithoutTrialFoldersIsReportedFromItsDatabase) {
   }
   std::ostringstream out;
   ASSERT_EQ(run_report(committed.string(), out), 0) << out.str();
-  const std::string md = read_text(committed / "report.md");
+  const std::string md = plain(committed / "report.md");
   expect_tables(md);
   EXPECT_THAT(md, HasSubstr("Built from `results.db`"));
   // Nothing but the report is written into a committed folder.
@@ -211,7 +219,7 @@ TEST_F(Report, ASummaryAloneGivesRatesWithIntervalsAndSaysWhatIsMissing) {
   fs::copy_file(dir_ / "summary.json", committed / "summary.json");
   std::ostringstream out;
   ASSERT_EQ(run_report(committed.string(), out), 0) << out.str();
-  const std::string md = read_text(committed / "report.md");
+  const std::string md = plain(committed / "report.md");
   EXPECT_THAT(md, HasSubstr("Built from `summary.json` alone"));
   EXPECT_THAT(md, HasSubstr("| rrt | 9 | 100 % [70, 100] | 100 % [70, 100] | 22 % [6, 55] |"));
   EXPECT_THAT(md, Not(HasSubstr("McNemar p")));
