@@ -572,7 +572,8 @@ std::string markdown_to_html(const std::string& md, const fs::path& base,
          "padding:0 12px;font-size:15px;line-height:1.4}table{border-collapse:collapse;"
          "margin:8px 0;display:block;overflow-x:auto}td,th{border:1px solid #bbb;padding:3px 7px;"
          "font-size:14px}"
-         "th{background:#f2f2f2}code{font-size:13px;background:#f6f6f6}img{max-width:100%}"
+         "th{background:#f2f2f2}code{font-size:13px;background:#f6f6f6}td "
+         "code{word-break:break-all}img{max-width:100%}"
          "</style></head><body>\n" +
          html + "</body></html>\n";
 }
