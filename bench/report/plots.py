@@ -125,14 +125,15 @@ def metric_figure(data, key, xlabel, title, name, out_dir, made, skipped, log=Fa
                     label="median" if y == 0 else None)
         if log:
             ax.set_xscale("log")
-            # Labelled ticks at 1, 2, 5 of each decade: one decade would show a single label.
+            # Labelled ticks at 1, 2, 5 of each decade (1, 3 over a wide range): a log axis spanning
+            # one decade would otherwise show a single label.
             lo, hi = ax.get_xlim()
             subs = (1.0, 2.0, 5.0) if math.log10(hi / lo) < 2.5 else (1.0, 3.0)
             ax.xaxis.set_major_locator(ticker.LogLocator(base=10, subs=subs))
             ax.xaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
             ax.xaxis.set_minor_formatter(ticker.NullFormatter())
         ax.set_xlabel(xlabel)
-    handles, labels = {}, {}
+    handles = {}
     for ax in axes_list(fig):
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
