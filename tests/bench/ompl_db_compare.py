@@ -6,7 +6,9 @@ Usage: ompl_db_compare.py OMPL_BENCHMARK_STATISTICS RESULT_FOLDER
 OMPL_BENCHMARK_STATISTICS is Debian's /usr/bin/ompl_benchmark_statistics (package ompl-demos),
 run unchanged on RESULT_FOLDER/logs/*.log. Its experiments, plannerConfigs, enums and runs tables
 must hold the same columns, rows and values as RESULT_FOLDER/results.db (reals to the 12
-significant digits the .log carries). Exit 0 when they agree, 1 with every difference listed.
+significant digits the .log carries). OMPL's parser numbers experiments in the order of the logs
+it is given, so the logs are passed in the order of our experiments table (each log's first line
+names its experiment on its second line). Exit 0 when they agree, 1 with every difference listed.
 """
 import glob
 import math
@@ -27,6 +29,24 @@ def rows(db, table):
     return set(names), out
 
 
+def experiment_order(db, logs):
+    """The logs in the order of db's experiments (by id); a log naming no experiment of db last."""
+    con = sqlite3.connect(db)
+    ids = {name: i for i, name in con.execute("SELECT id, name FROM experiments")}
+    con.close()
+
+    def key(log):
+        name = None
+        with open(log, encoding="utf-8") as f:
+            for line in f:  # "<tool> version X", then "Experiment NAME"
+                if line.startswith("Experiment "):
+                    name = line[len("Experiment "):].strip()
+                    break
+        return (ids.get(name, len(ids) + 1), log)
+
+    return sorted(logs, key=key)
+
+
 def same(a, b):
     if isinstance(a, float) or isinstance(b, float):
         if a is None or b is None:
@@ -41,10 +61,11 @@ def main():
     if not logs:
         print(f"no .log files in {folder}/logs")
         return 1
+    ours = os.path.join(folder, "results.db")
+    logs = experiment_order(ours, logs)
     with tempfile.TemporaryDirectory() as tmp:
         rebuilt = os.path.join(tmp, "ompl.db")
         subprocess.run([tool, *logs, "-d", rebuilt], check=True, stdout=subprocess.DEVNULL)
-        ours = os.path.join(folder, "results.db")
         problems = []
         counts = {}
         for table in ["experiments", "plannerConfigs", "enums", "runs"]:
