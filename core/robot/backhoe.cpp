@@ -426,6 +426,9 @@ const char* to_string(IkStatus status) {
 }
 
 double wrap_angle(double angle_rad) {
+  // Already in (-pi, pi]: std::remainder would return it unchanged (n = 0; -pi is mapped below),
+  // so the library call (a third of the closed-form IK's time) is skipped.
+  if (angle_rad > -kPi && angle_rad <= kPi) return angle_rad;
   if (!std::isfinite(angle_rad)) return angle_rad;
   double a = std::remainder(angle_rad, kTwoPi);  // [-pi, pi]
   if (a <= -kPi) a += kTwoPi;
