@@ -6,6 +6,7 @@ set -euo pipefail
 # Build tools, then one line per dependency of ARCHITECTURE.md that the code uses so far.
 PACKAGES=(
   cmake ninja-build g++ pkg-config clang-format
+  universal-ctags                  # tests: function_length_test measures functions with ctags
   libeigen3-dev                    # linear algebra
   liburdfdom-dev liburdfdom-tools  # URDF loading; check_urdf for the tests
   libyaml-cpp-dev                  # scene files

@@ -55,3 +55,9 @@ endforeach()
 
 add_custom_target(asan_ci_tests)
 add_dependencies(asan_ci_tests ${BACKHOE_ASAN_CI_TESTS})
+
+# Issue 18: no function over 120 lines in core/, planners/ or bench/ (measured with
+# universal-ctags; skipped where it is not installed).
+add_test(NAME function_length_test
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/function_length_test.sh ${PROJECT_SOURCE_DIR} 120)
+set_tests_properties(function_length_test PROPERTIES SKIP_REGULAR_EXPRESSION "skipped by the test: ")

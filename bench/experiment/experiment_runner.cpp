@@ -348,6 +348,240 @@ void stop_unfinished(const std::vector<Running>& running, const fs::path& trials
   }
 }
 
+// The trials of this shard, counted without expanding them.
+size_t trials_in_shard(const ExperimentSpec& spec, const RunnerOptions& options) {
+  const size_t trial_count = spec.scene_files.size() * spec.collision.size() *
+                             spec.hydraulics.size() * spec.dig.size() * spec.planners.size() *
+                             spec.seeds.size();
+  const size_t k0 = static_cast<size_t>(options.shard_k - 1);
+  const size_t n = static_cast<size_t>(options.shard_n);
+  return trial_count > k0 ? (trial_count - k0 + n - 1) / n : 0;
+}
+
+// Planning is bounded by phases x time limit per trial, shared among the jobs [s].
+double planning_bound_s(const ExperimentSpec& spec, const RunnerOptions& options, size_t trials) {
+  return static_cast<double>(trials) * 4.0 * spec.time_limit_s / static_cast<double>(options.jobs);
+}
+
+// Bad options, and a shard above kMaxTrialsUnforced without --force, before anything is built
+// or run.
+void check_options(const ExperimentSpec& spec, const RunnerOptions& options) {
+  if (options.jobs < 1) {
+    throw std::invalid_argument("--jobs " + std::to_string(options.jobs) + ": expected >= 1");
+  }
+  if (options.out_dir.empty()) throw std::invalid_argument("--out: expected a folder");
+  const size_t here = trials_in_shard(spec, options);
+  if (here > kMaxTrialsUnforced && !options.force) {
+    throw std::invalid_argument(
+        "experiment " + spec.name + ": " + std::to_string(here) +
+        " trials here, estimated at up to " + duration_text(planning_bound_s(spec, options, here)) +
+        " of planning (" + std::to_string(here) + " trials x 4 phases x " +
+        number_text(spec.time_limit_s) + " s / " + std::to_string(options.jobs) +
+        " jobs), above the cap of " + std::to_string(kMaxTrialsUnforced) +
+        " trials; split it with --shard, or give --force to run it anyway");
+  }
+}
+
+void create_folder(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    throw std::runtime_error("output folder " + dir.string() + " cannot be created");
+  }
+}
+
+void warn_oversubscribed(const RunnerOptions& options, std::ostream& out) {
+  const unsigned cores = std::thread::hardware_concurrency();
+  if (cores > 0 && static_cast<unsigned>(options.jobs) > cores) {
+    out << "warning: --jobs " << options.jobs << " is more than the " << cores
+        << " cores of this machine; trials will share cores and their wall-clock limits may end "
+           "them as timeouts\n";
+  }
+}
+
+// The shard's trials that have not finished, in launch order, with the attempts of those that
+// ended from outside and run again.
+struct PendingTrials {
+  std::vector<TrialSpec> trials;
+  std::map<std::string, json> earlier;  ///< by trial id: attempts ended from outside
+  size_t retried = 0;
+};
+
+PendingTrials pending_trials(const std::vector<TrialSpec>& mine, const fs::path& trials_dir,
+                             const ExperimentSpec& spec) {
+  PendingTrials p;
+  for (const TrialSpec& t : mine) {
+    json attempts = json::array();
+    if (!finished(trials_dir / t.id, &attempts)) {
+      p.trials.push_back(t);
+      if (!attempts.empty()) {
+        ++p.retried;
+        p.earlier[t.id] = attempts;
+      }
+    }
+  }
+  p.trials = launch_order(std::move(p.trials), spec.seeds);  // bench/experiment/eta.h
+  return p;
+}
+
+void print_plan(const ExperimentSpec& spec, const RunnerOptions& options, size_t all, size_t total,
+                const PendingTrials& pending, std::ostream& out) {
+  const size_t n = pending.trials.size();
+  out << "experiment " << spec.name << ": " << all << " trials";
+  if (options.shard_n > 1) out << ", shard " << options.shard_k << "/" << options.shard_n;
+  out << " (" << total << " here), " << total - n << " already finished, running " << n << " with "
+      << options.jobs << " job" << (options.jobs > 1 ? "s" : "") << " into " << options.out_dir
+      << "\n";
+  if (pending.retried) {
+    out << pending.retried << " of them ended by a signal from outside the trial and run again "
+        << "(their first outcome is kept in status.json's earlier_attempts)\n";
+  }
+  out << "estimate: at most " << duration_text(planning_bound_s(spec, options, n))
+      << " of planning (" << n << " trials x 4 phases x " << number_text(spec.time_limit_s)
+      << " s / " << options.jobs << " jobs); a trial is killed after "
+      << number_text(spec.resolved_wall_s()) << " s\n";
+  out.flush();
+}
+
+// SIGINT and SIGTERM set g_signal while it lives (the pool then stops); the old handlers come
+// back after.
+class InterruptHandlers {
+ public:
+  InterruptHandlers() {
+    g_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~InterruptHandlers() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  InterruptHandlers(const InterruptHandlers&) = delete;
+  InterruptHandlers& operator=(const InterruptHandlers&) = delete;
+
+ private:
+  struct sigaction old_int_ {};
+  struct sigaction old_term_ {};
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// The process pool: runs the pending trials `jobs` at a time, each a child process, and writes
+// each one's status.json as it ends.
+class TrialPool {
+ public:
+  TrialPool(const ExperimentSpec& spec, const RunnerOptions& options, fs::path trials_dir,
+            PendingTrials pending, size_t total)
+      : spec_(spec),
+        options_(options),
+        trials_dir_(std::move(trials_dir)),
+        pending_(std::move(pending)),
+        eta_(pending_.trials),
+        total_(total),
+        already_(total - pending_.trials.size()),
+        bar_(options.progress_bar && isatty(STDERR_FILENO)) {}
+
+  // Runs until every trial ended or a signal came (g_signal); then kills what still runs.
+  void run(std::ostream& out) {
+    t0_ = std::chrono::steady_clock::now();
+    while (next_ < pending_.trials.size() || !running_.empty()) {
+      if (g_signal) break;
+      while (running_.size() < static_cast<size_t>(options_.jobs) &&
+             next_ < pending_.trials.size()) {
+        start(pending_.trials[next_++], out);
+      }
+      if (!reap(out)) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (bar_) std::cerr << "\n";
+    stop_unfinished(running_, trials_dir_);
+  }
+
+  size_t done() const { return done_; }
+  size_t failures() const { return failures_; }
+  double elapsed_s() const { return seconds_since(t0_); }
+
+ private:
+  void start(const TrialSpec& t, std::ostream& out) {
+    std::error_code ec;
+    const fs::path dir = trials_dir_ / t.id;
+    fs::remove_all(dir, ec);  // a half-run trial from an interrupted run starts over
+    fs::create_directories(dir);
+    const auto it = pending_.earlier.find(t.id);
+    if (it != pending_.earlier.end()) write_json_atomically(dir / "attempts.json", it->second);
+    write_trial_json(dir, spec_, t);
+    Running r{t, launch(spec_, t, options_.exe, dir), std::chrono::steady_clock::now()};
+    if (it != pending_.earlier.end()) r.earlier_attempts = it->second;
+    running_.push_back(std::move(r));
+    draw("", out);
+  }
+
+  // Kills trials past the wall-clock limit and records those that ended; whether any did.
+  bool reap(std::ostream& out) {
+    bool any = false;
+    for (size_t i = 0; i < running_.size();) {
+      Running& r = running_[i];
+      const double wall = seconds_since(r.start);
+      if (!r.killed_for_time && wall > spec_.resolved_wall_s()) {
+        kill(-r.pid, SIGKILL);
+        r.killed_for_time = true;
+      }
+      int status = 0;
+      rusage usage{};
+      const pid_t w = wait4(r.pid, &status, WNOHANG, &usage);
+      if (w != r.pid) {
+        ++i;
+        continue;
+      }
+      const fs::path dir = trials_dir_ / r.trial.id;
+      kill(-r.pid, SIGKILL);  // anything the trial left running
+      const TrialOutcome o =
+          outcome_of(status, usage, r.killed_for_time, wall, spec_.resolved_cpu_s(), dir);
+      write_status_json(dir, o, r.earlier_attempts);
+      eta_.finished(r.trial, wall);
+      ++done_;
+      if (o.outcome != "ok") ++failures_;
+      draw(r.trial.id + ": " + o.outcome, out);
+      running_.erase(running_.begin() + static_cast<long>(i));
+      any = true;
+    }
+    return any;
+  }
+
+  void draw(const std::string& line, std::ostream& out) {
+    std::vector<EtaEstimator::Running> in_flight;
+    for (const Running& r : running_) in_flight.push_back({&r.trial, seconds_since(r.start)});
+    const double left = eta_.left_s(elapsed_s(), in_flight);
+    if (bar_) {
+      const int width = 30;
+      const int filled = total_ ? static_cast<int>(width * (already_ + done_) / total_) : width;
+      std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, '.') << "] "
+                << already_ + done_ << "/" << total_ << " done, " << failures_ << " failed, "
+                << running_.size() << " running, " << duration_text(left) << " left   "
+                << std::flush;
+    } else if (!line.empty()) {
+      out << "[" << already_ + done_ << "/" << total_ << "] " << line << " (" << failures_
+          << " failed so far, " << duration_text(left) << " left)\n"
+          << std::flush;
+    }
+  }
+
+  const ExperimentSpec& spec_;
+  const RunnerOptions& options_;
+  const fs::path trials_dir_;
+  const PendingTrials pending_;
+  EtaEstimator eta_;
+  const size_t total_, already_;
+  const bool bar_;
+  std::chrono::steady_clock::time_point t0_;
+  std::vector<Running> running_;
+  size_t next_ = 0, done_ = 0, failures_ = 0;
+};
+
 }  // namespace
 
 bool is_external_signal(int signal) {
@@ -356,185 +590,40 @@ bool is_external_signal(int signal) {
 }
 
 int run_experiment(const ExperimentSpec& spec, const RunnerOptions& options, std::ostream& out) {
-  if (options.jobs < 1) {
-    throw std::invalid_argument("--jobs " + std::to_string(options.jobs) + ": expected >= 1");
-  }
-  if (options.out_dir.empty()) throw std::invalid_argument("--out: expected a folder");
-  // The cost before anything is built or run: planning is bounded by phases x time limit per
-  // trial, and the trials of this shard are counted without expanding them.
-  const size_t trial_count = spec.scene_files.size() * spec.collision.size() *
-                             spec.hydraulics.size() * spec.dig.size() * spec.planners.size() *
-                             spec.seeds.size();
-  const size_t k0 = static_cast<size_t>(options.shard_k - 1);
-  const size_t n = static_cast<size_t>(options.shard_n);
-  const size_t here = trial_count > k0 ? (trial_count - k0 + n - 1) / n : 0;
-  const auto planning_s = [&](size_t trials) {
-    return static_cast<double>(trials) * 4.0 * spec.time_limit_s /
-           static_cast<double>(options.jobs);
-  };
-  if (here > kMaxTrialsUnforced && !options.force) {
-    throw std::invalid_argument(
-        "experiment " + spec.name + ": " + std::to_string(here) +
-        " trials here, estimated at up to " + duration_text(planning_s(here)) + " of planning (" +
-        std::to_string(here) + " trials x 4 phases x " + number_text(spec.time_limit_s) + " s / " +
-        std::to_string(options.jobs) + " jobs), above the cap of " +
-        std::to_string(kMaxTrialsUnforced) +
-        " trials; split it with --shard, or give --force to run it anyway");
-  }
+  check_options(spec, options);
   const fs::path root(options.out_dir);
   const fs::path trials_dir = root / "trials";
-  std::error_code ec;
-  fs::create_directories(root, ec);
-  if (ec || !fs::is_directory(root)) {
-    throw std::runtime_error("output folder " + root.string() + " cannot be created");
-  }
+  create_folder(root);
   // One runner per folder: a second one would run every trial again and delete the first one's
   // trial folders in progress.
   const FolderLock lock(root, "result folder");
   if (options.restart) {
+    std::error_code ec;
     for (const char* name : kRunnerOutputs) fs::remove_all(root / name, ec);
   }
   const std::vector<TrialSpec> all = expand_trials(spec);
   const std::vector<TrialSpec> mine = shard_trials(all, options.shard_k, options.shard_n);
   const std::string started_at =
       check_identity(root, experiment_json(spec, all.size(), "", options));
-  const unsigned cores = std::thread::hardware_concurrency();
-  if (cores > 0 && static_cast<unsigned>(options.jobs) > cores) {
-    out << "warning: --jobs " << options.jobs << " is more than the " << cores
-        << " cores of this machine; trials will share cores and their wall-clock limits may end "
-           "them as timeouts\n";
-  }
-  fs::create_directories(trials_dir, ec);
-  if (ec || !fs::is_directory(trials_dir)) {
-    throw std::runtime_error("output folder " + trials_dir.string() + " cannot be created");
-  }
-  std::vector<TrialSpec> pending;
-  std::map<std::string, json> earlier;  // by trial id: attempts ended from outside
-  size_t retried = 0;
-  for (const TrialSpec& t : mine) {
-    json attempts = json::array();
-    if (!finished(trials_dir / t.id, &attempts)) {
-      pending.push_back(t);
-      if (!attempts.empty()) {
-        ++retried;
-        earlier[t.id] = attempts;
-      }
-    }
-  }
-  pending = launch_order(std::move(pending), spec.seeds);  // bench/experiment/eta.h
-  EtaEstimator eta(pending);
-  const size_t total = mine.size();
-  const size_t already = total - pending.size();
+  warn_oversubscribed(options, out);
+  create_folder(trials_dir);
+  PendingTrials pending = pending_trials(mine, trials_dir, spec);
   write_experiment_json(root, spec, all.size(), started_at, options);
-  out << "experiment " << spec.name << ": " << all.size() << " trials";
-  if (options.shard_n > 1) out << ", shard " << options.shard_k << "/" << options.shard_n;
-  out << " (" << total << " here), " << already << " already finished, running " << pending.size()
-      << " with " << options.jobs << " job" << (options.jobs > 1 ? "s" : "") << " into "
-      << root.string() << "\n";
-  if (retried) {
-    out << retried << " of them ended by a signal from outside the trial and run again "
-        << "(their first outcome is kept in status.json's earlier_attempts)\n";
-  }
-  out << "estimate: at most " << duration_text(planning_s(pending.size())) << " of planning ("
-      << pending.size() << " trials x 4 phases x " << number_text(spec.time_limit_s) << " s / "
-      << options.jobs << " jobs); a trial is killed after " << number_text(spec.resolved_wall_s())
-      << " s\n";
-  out.flush();
+  print_plan(spec, options, all.size(), mine.size(), pending, out);
 
-  g_signal = 0;
-  struct sigaction sa {};
-  sa.sa_handler = on_interrupt;
-  sigemptyset(&sa.sa_mask);
-  struct sigaction old_int {
-  }, old_term{};
-  sigaction(SIGINT, &sa, &old_int);
-  sigaction(SIGTERM, &sa, &old_term);
-
-  const bool bar = options.progress_bar && isatty(STDERR_FILENO);
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<Running> running;
-  size_t next = 0, done = 0, failures = 0;
-  auto draw = [&](const std::string& line) {
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::vector<EtaEstimator::Running> in_flight;
-    for (const Running& r : running) {
-      in_flight.push_back(
-          {&r.trial,
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count()});
-    }
-    const double left = eta.left_s(elapsed, in_flight);
-    if (bar) {
-      const int width = 30;
-      const int filled = total ? static_cast<int>(width * (already + done) / total) : width;
-      std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, '.') << "] "
-                << already + done << "/" << total << " done, " << failures << " failed, "
-                << running.size() << " running, " << duration_text(left) << " left   "
-                << std::flush;
-    } else if (!line.empty()) {
-      out << "[" << already + done << "/" << total << "] " << line << " (" << failures
-          << " failed so far, " << duration_text(left) << " left)\n"
-          << std::flush;
-    }
-  };
-  while ((next < pending.size() || !running.empty())) {
-    if (g_signal) break;
-    while (running.size() < static_cast<size_t>(options.jobs) && next < pending.size()) {
-      const TrialSpec& t = pending[next++];
-      const fs::path dir = trials_dir / t.id;
-      fs::remove_all(dir, ec);  // a half-run trial from an interrupted run starts over
-      fs::create_directories(dir);
-      const auto it = earlier.find(t.id);
-      if (it != earlier.end()) write_json_atomically(dir / "attempts.json", it->second);
-      write_trial_json(dir, spec, t);
-      Running r{t, launch(spec, t, options.exe, dir), std::chrono::steady_clock::now()};
-      if (it != earlier.end()) r.earlier_attempts = it->second;
-      running.push_back(std::move(r));
-      draw("");
-    }
-    bool any = false;
-    for (size_t i = 0; i < running.size();) {
-      Running& r = running[i];
-      const double wall =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
-      if (!r.killed_for_time && wall > spec.resolved_wall_s()) {
-        kill(-r.pid, SIGKILL);
-        r.killed_for_time = true;
-      }
-      int status = 0;
-      rusage usage{};
-      const pid_t w = wait4(r.pid, &status, WNOHANG, &usage);
-      if (w == r.pid) {
-        const fs::path dir = trials_dir / r.trial.id;
-        kill(-r.pid, SIGKILL);  // anything the trial left running
-        const TrialOutcome o =
-            outcome_of(status, usage, r.killed_for_time, wall, spec.resolved_cpu_s(), dir);
-        write_status_json(dir, o, r.earlier_attempts);
-        eta.finished(r.trial, wall);
-        ++done;
-        if (o.outcome != "ok") ++failures;
-        draw(r.trial.id + ": " + o.outcome);
-        running.erase(running.begin() + static_cast<long>(i));
-        any = true;
-      } else {
-        ++i;
-      }
-    }
-    if (!any) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  int interrupted_by = 0;
+  TrialPool pool(spec, options, trials_dir, std::move(pending), mine.size());
+  {
+    const InterruptHandlers handlers;
+    pool.run(out);
+    interrupted_by = g_signal;
   }
-  if (bar) std::cerr << "\n";
-  const int interrupted_by = g_signal;
   const bool interrupted = interrupted_by != 0;
-  stop_unfinished(running, trials_dir);
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
-
-  const double elapsed =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double elapsed = pool.elapsed_s();
   const ResultsSummary summary = write_results(options.out_dir);
   out << (interrupted ? "interrupted" : "finished") << " after " << duration_text(elapsed) << ": "
-      << done << " trials run now, " << failures << " did not end ok; " << summary.trials
-      << " finished trials in " << root.string() << "\n"
+      << pool.done() << " trials run now, " << pool.failures() << " did not end ok; "
+      << summary.trials << " finished trials in " << root.string() << "\n"
       << summary.text;
   if (interrupted) {
     out << "resume with the same command; finished trials are kept\n";

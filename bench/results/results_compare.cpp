@@ -67,31 +67,24 @@ std::string f(std::optional<double> v, int digits) {
   return os.str();
 }
 
-}  // namespace
-
-int compare_results(const CompareOptions& o, std::ostream& out) {
-  const fs::path current(o.current_dir), baseline(o.baseline_dir);
-  std::optional<double> cur_cal;
+// --update: the current run's summary (and calibration, summary.md) become the baseline.
+int update_baseline(const CompareOptions& o, const fs::path& current, const fs::path& baseline,
+                    std::ostream& out) {
+  fs::create_directories(baseline);
+  write_atomically(baseline / "summary.json", read_input(current / "summary.json"));
   if (!o.calibration_file.empty()) {
-    cur_cal = calibration_ns(read_json(o.calibration_file), o.calibration_file);
+    write_atomically(baseline / "calibration.json", read_input(o.calibration_file));
   }
-  // Read first: an update never stores a summary that does not decode.
-  const std::vector<GroupSummary> cur = read_summary_groups((current / "summary.json").string());
-  if (o.update) {
-    fs::create_directories(baseline);
-    write_atomically(baseline / "summary.json", read_input(current / "summary.json"));
-    if (!o.calibration_file.empty()) {
-      write_atomically(baseline / "calibration.json", read_input(o.calibration_file));
-    }
-    if (fs::is_regular_file(current / "summary.md")) {
-      write_atomically(baseline / "summary.md", read_input(current / "summary.md"));
-    }
-    out << "baseline updated in " << baseline.string() << " from " << current.string() << "\n";
-    return 0;
+  if (fs::is_regular_file(current / "summary.md")) {
+    write_atomically(baseline / "summary.md", read_input(current / "summary.md"));
   }
-  const std::vector<GroupSummary> base = read_summary_groups((baseline / "summary.json").string());
-  // The same experiment on both sides (experiment_identity.h; the scenes' contents may differ:
-  // the baseline outlives scene edits, which the comparison itself then shows).
+  out << "baseline updated in " << baseline.string() << " from " << current.string() << "\n";
+  return 0;
+}
+
+// The same experiment on both sides (experiment_identity.h; the scenes' contents may differ:
+// the baseline outlives scene edits, which the comparison itself then shows).
+void require_same_experiment(const fs::path& current, const fs::path& baseline) {
   const json cur_experiment = read_json(current / "summary.json").value("experiment", json());
   const json base_experiment = read_json(baseline / "summary.json").value("experiment", json());
   if (!cur_experiment.is_object() || !base_experiment.is_object()) {
@@ -109,80 +102,110 @@ int compare_results(const CompareOptions& o, std::ostream& out) {
                                 " (run the baseline's experiment, or store a new baseline with "
                                 "--update)");
   }
+}
+
+// The calibration of each side [ns]; both set or the times are compared as measured.
+struct Calibration {
+  std::optional<double> current_ns, baseline_ns;
+  bool normalised() const { return current_ns && baseline_ns; }
+};
+
+void print_header(const CompareOptions& o, const fs::path& baseline, const Calibration& cal,
+                  std::ostream& out) {
+  out << "CI benchmark against " << baseline.string() << " (fail: a success rate "
+      << o.max_success_drop << " lower or mean spill " << o.max_spill_rise
+      << " higher; warn: median planning time x" << o.warn_time_ratio << ", "
+      << (cal.normalised() ? "normalised by the calibration benchmark of each run"
+                           : "NOT normalised (no calibration on one side)")
+      << ")\n";
+  if (cal.normalised()) {
+    out << "calibration: " << f(*cal.current_ns / 1e6, 3) << " ms now, "
+        << f(*cal.baseline_ns / 1e6, 3) << " ms in the baseline\n";
+  }
+  out << "\n| experiment | planner | solved (base) | path valid (base) | executed ok (base) "
+         "| spill (base) | time ratio | verdict |\n|---|---|---|---|---|---|---|---|\n";
+}
+
+std::string group_key(const GroupSummary& g) { return g.experiment + " " + g.planner; }
+
+// One table row for a group the baseline has too; its verdict starts "ok", "warn" or "FAIL".
+std::string compare_group(const GroupSummary& g, const GroupSummary& b, const CompareOptions& o,
+                          const Calibration& cal, std::string* verdict_out) {
+  std::string verdict = "ok";
+  std::ostringstream row;
+  row << "| " << g.experiment << " | " << g.planner << " | ";
+  const std::pair<const char*, std::pair<std::optional<double>, std::optional<double>>> rates[] = {
+      {"solved_rate", {g.solved_rate, b.solved_rate}},
+      {"path_valid_rate", {g.path_valid_rate, b.path_valid_rate}},
+      {"execution_success_rate", {g.execution_success_rate, b.execution_success_rate}}};
+  for (const auto& [rate, values] : rates) {
+    const auto& [c, bb] = values;
+    row << f(c, 2) << " (" << f(bb, 2) << ") | ";
+    if (c && bb && *bb - *c > o.max_success_drop + 1e-9) {
+      verdict = std::string("FAIL: ") + rate + " dropped";
+    }
+  }
+  const auto cs = g.mean_spill_fraction, bs = b.mean_spill_fraction;
+  row << f(cs, 3) << " (" << f(bs, 3) << ") | ";
+  if (cs && bs && *cs - *bs > o.max_spill_rise + 1e-9) verdict = "FAIL: spill rose";
+  const auto ct = g.median_time_s, bt = b.median_time_s;
+  std::optional<double> ratio;
+  if (ct && bt && *bt > 0.0) {
+    ratio = *ct / *bt;
+    if (cal.normalised()) ratio = *ratio * (*cal.baseline_ns / *cal.current_ns);
+  }
+  row << (ratio ? f(ratio, 2) : std::string("-")) << " | ";
+  if (verdict == "ok" && ratio && *ratio > o.warn_time_ratio) verdict = "warn: slower";
+  row << verdict << " |\n";
+  *verdict_out = verdict;
+  return row.str();
+}
+
+}  // namespace
+
+int compare_results(const CompareOptions& o, std::ostream& out) {
+  const fs::path current(o.current_dir), baseline(o.baseline_dir);
+  Calibration cal;
+  if (!o.calibration_file.empty()) {
+    cal.current_ns = calibration_ns(read_json(o.calibration_file), o.calibration_file);
+  }
+  // Read first: an update never stores a summary that does not decode.
+  const std::vector<GroupSummary> cur = read_summary_groups((current / "summary.json").string());
+  if (o.update) return update_baseline(o, current, baseline, out);
+  const std::vector<GroupSummary> base = read_summary_groups((baseline / "summary.json").string());
+  require_same_experiment(current, baseline);
   if (cur.empty() || base.empty()) {
     out << "CI benchmark FAILED: no groups in " << (cur.empty() ? current : baseline).string()
         << "/summary.json (an experiment with no finished trial)\n";
     return 1;
   }
-  std::optional<double> base_cal;
   if (fs::is_regular_file(baseline / "calibration.json")) {
-    base_cal = calibration_ns(read_json(baseline / "calibration.json"),
-                              (baseline / "calibration.json").string());
+    cal.baseline_ns = calibration_ns(read_json(baseline / "calibration.json"),
+                                     (baseline / "calibration.json").string());
   }
-  const bool normalised = cur_cal && base_cal;
   std::map<std::string, GroupSummary> base_groups;
-  for (const GroupSummary& g : base) base_groups[g.experiment + " " + g.planner] = g;
-  out << "CI benchmark against " << baseline.string() << " (fail: a success rate "
-      << o.max_success_drop << " lower or mean spill " << o.max_spill_rise
-      << " higher; warn: median planning time x" << o.warn_time_ratio << ", "
-      << (normalised ? "normalised by the calibration benchmark of each run"
-                     : "NOT normalised (no calibration on one side)")
-      << ")\n";
-  if (normalised) {
-    out << "calibration: " << f(*cur_cal / 1e6, 3) << " ms now, " << f(*base_cal / 1e6, 3)
-        << " ms in the baseline\n";
-  }
-  out << "\n| experiment | planner | solved (base) | path valid (base) | executed ok (base) "
-         "| spill (base) | time ratio | verdict |\n|---|---|---|---|---|---|---|---|\n";
+  for (const GroupSummary& g : base) base_groups[group_key(g)] = g;
+  print_header(o, baseline, cal, out);
   int failures = 0, warnings = 0;
   for (const GroupSummary& g : cur) {
-    std::string verdict = "ok";
-    std::ostringstream row;
-    row << "| " << g.experiment << " | " << g.planner << " | ";
-    const auto it = base_groups.find(g.experiment + " " + g.planner);
+    const auto it = base_groups.find(group_key(g));
     if (it == base_groups.end()) {
-      row << f(g.solved_rate, 2) << " (new) | " << f(g.path_valid_rate, 2) << " | "
-          << f(g.execution_success_rate, 2) << " | " << f(g.mean_spill_fraction, 3)
-          << " | - | new, not in the baseline |\n";
-      out << row.str();
+      out << "| " << g.experiment << " | " << g.planner << " | " << f(g.solved_rate, 2)
+          << " (new) | " << f(g.path_valid_rate, 2) << " | " << f(g.execution_success_rate, 2)
+          << " | " << f(g.mean_spill_fraction, 3) << " | - | new, not in the baseline |\n";
       continue;
     }
-    const GroupSummary& b = it->second;
-    const std::pair<const char*, std::pair<std::optional<double>, std::optional<double>>> rates[] =
-        {{"solved_rate", {g.solved_rate, b.solved_rate}},
-         {"path_valid_rate", {g.path_valid_rate, b.path_valid_rate}},
-         {"execution_success_rate", {g.execution_success_rate, b.execution_success_rate}}};
-    for (const auto& [rate, values] : rates) {
-      const auto& [c, bb] = values;
-      row << f(c, 2) << " (" << f(bb, 2) << ") | ";
-      if (c && bb && *bb - *c > o.max_success_drop + 1e-9) {
-        verdict = std::string("FAIL: ") + rate + " dropped";
-      }
-    }
-    const auto cs = g.mean_spill_fraction, bs = b.mean_spill_fraction;
-    row << f(cs, 3) << " (" << f(bs, 3) << ") | ";
-    if (cs && bs && *cs - *bs > o.max_spill_rise + 1e-9) verdict = "FAIL: spill rose";
-    const auto ct = g.median_time_s, bt = b.median_time_s;
-    std::optional<double> ratio;
-    if (ct && bt && *bt > 0.0) {
-      ratio = *ct / *bt;
-      if (normalised) ratio = *ratio * (*base_cal / *cur_cal);
-    }
-    row << (ratio ? f(ratio, 2) : std::string("-")) << " | ";
-    if (verdict == "ok" && ratio && *ratio > o.warn_time_ratio) {
-      verdict = "warn: slower";
-      ++warnings;
-    }
+    std::string verdict;
+    out << compare_group(g, it->second, o, cal, &verdict);
+    if (verdict.rfind("warn", 0) == 0) ++warnings;
     if (verdict.rfind("FAIL", 0) == 0) ++failures;
-    row << verdict << " |\n";
-    out << row.str();
   }
   // A baseline group the current run does not have is a failure: a planner that vanished
   // (or crashed on every trial) must not pass.
   std::map<std::string, bool> current_groups;
-  for (const GroupSummary& g : cur) current_groups[g.experiment + " " + g.planner] = true;
+  for (const GroupSummary& g : cur) current_groups[group_key(g)] = true;
   for (const GroupSummary& b : base) {
-    if (current_groups.count(b.experiment + " " + b.planner)) continue;
+    if (current_groups.count(group_key(b))) continue;
     out << "| " << b.experiment << " | " << b.planner << " | - (" << f(b.solved_rate, 2)
         << ") | - | - | - | - | FAIL: missing from the current run |\n";
     ++failures;
