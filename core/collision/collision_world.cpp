@@ -67,6 +67,17 @@ bool CollisionWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::
   return true;
 }
 
+void conclude_from_contacts(CollisionResult* out) {
+  out->valid = out->contacts.empty();
+  if (!out->valid) {
+    std::ostringstream os;
+    for (size_t c = 0; c < out->contacts.size(); ++c) {
+      os << (c ? ", " : "") << out->contacts[c].robot_part << " touches " << out->contacts[c].other;
+    }
+    out->reason = os.str();
+  }
+}
+
 CollisionResult CollisionWorld::check(const Eigen::Vector4d& q,
                                       const ContactAllowance& allow) const {
   CollisionResult result;

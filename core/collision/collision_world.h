@@ -60,6 +60,10 @@ struct CollisionResult {
   std::vector<Contact> contacts;
 };
 
+/// Sets `valid` (no contact) and `reason` ("bucket touches truck, stick touches boom") from
+/// result->contacts: how every backend ends CollisionWorld::do_check.
+void conclude_from_contacts(CollisionResult* result);
+
 /// Distance from a point to the nearest obstacle surface (for potential fields).
 struct PointProximity {
   double distance_m = 0.0;  ///< >= 0; zero when the point is inside an obstacle

@@ -549,14 +549,7 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
     contact.p_W = Eigen::Vector3d(c[0], c[1], c[2]);
     out->contacts.push_back(std::move(contact));
   }
-  out->valid = out->contacts.empty();
-  if (!out->valid) {
-    std::ostringstream os;
-    for (size_t c = 0; c < out->contacts.size(); ++c) {
-      os << (c ? ", " : "") << out->contacts[c].robot_part << " touches " << out->contacts[c].other;
-    }
-    out->reason = os.str();
-  }
+  conclude_from_contacts(out);
 }
 
 double FastWorld::do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const {

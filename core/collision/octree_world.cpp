@@ -12,15 +12,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "core/collision/link_shapes_fcl.h"
+#include "core/collision/fcl_shape_queries.h"
 
 namespace backhoe {
 namespace {
-
-using collision_internal::adjacent;
-using collision_internal::bounding_radius;
-using collision_internal::Geometry;
-using collision_internal::make_shape;
 
 int floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
@@ -48,17 +43,13 @@ struct OctreeWorld::Impl {
     std::shared_ptr<fcl::OcTreed> geometry;
     Eigen::AlignedBox3d bounds_W;  // of the occupied voxels
   };
-  struct RobotShape {
-    LinkShape shape;
-    Geometry geometry;
-    double radius = 0.0;
-  };
+  explicit Impl(const Backhoe& robot) : queries(robot) {}
+
   double resolution = 0.1;
   size_t voxels = 0;
   VoxelMap source;  // the map as given, for the obstacle field
   std::vector<Map> maps;
-  std::vector<RobotShape> shapes;
-  std::vector<std::pair<int, int>> self_pairs;
+  collision_internal::FclShapeQueries queries;  // the robot's shapes against the maps
 
   void add_map(const std::vector<VoxelKey>& keys, const std::string& name, bool terrain) {
     if (keys.empty()) return;
@@ -74,43 +65,11 @@ struct OctreeWorld::Impl {
       map.bounds_W.extend(k.cast<double>() * resolution);
       map.bounds_W.extend((k.cast<double>().array() + 1.0).matrix() * resolution);
     }
+    queries.add_obstacle({map.name, map.terrain, map.geometry.get(), map.bounds_W});
     maps.push_back(std::move(map));
   }
 
-  std::vector<fcl::Transform3d> shape_poses(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
-                                            const Eigen::Vector4d& q) const {
-    const LinkPoses X_BL = robot.forward_kinematics(q);
-    std::vector<fcl::Transform3d> poses(shapes.size());
-    for (size_t i = 0; i < shapes.size(); ++i) {
-      const LinkShape& s = shapes[i].shape;
-      poses[i] = fcl::Transform3d((X_WB * X_BL[static_cast<int>(s.link)] * s.X_LS).matrix());
-    }
-    return poses;
-  }
-
-  // Calls visit(shape, map or other shape, is_self) for every pair that may touch within
-  // `margin`; stops when visit returns false.
-  template <typename Visit>
-  void for_each_pair(const std::vector<fcl::Transform3d>& poses, const ContactAllowance& allow,
-                     double margin, Visit&& visit) const {
-    for (size_t i = 0; i < shapes.size(); ++i) {
-      const LinkShape& s = shapes[i].shape;
-      if (s.link == LinkId::kBase) continue;  // the undercarriage stands on the ground
-      const Eigen::Vector3d c = poses[i].translation();
-      const double r = shapes[i].radius + margin;
-      const Eigen::AlignedBox3d box(c.array() - r, c.array() + r);
-      for (size_t k = 0; k < maps.size(); ++k) {
-        if (maps[k].terrain && allow.bucket_terrain && s.link == LinkId::kBucket) continue;
-        if (!maps[k].bounds_W.intersects(box)) continue;
-        if (!visit(static_cast<int>(i), static_cast<int>(k), false)) return;
-      }
-    }
-    for (const auto& [a, b] : self_pairs) {
-      if (!visit(a, b, true)) return;
-    }
-  }
-
-  void build(const Backhoe& robot, const VoxelMap& map, const OctreeWorldOptions& options) {
+  void build(const VoxelMap& map, const OctreeWorldOptions& options) {
     if (options.depth < 1 || options.depth > 16) {
       throw std::invalid_argument("OctreeWorld: depth " + std::to_string(options.depth) +
                                   ", expected 1 .. 16");
@@ -140,28 +99,13 @@ struct OctreeWorld::Impl {
     voxels = occupied.size();
     add_map(others, "map", false);
     add_map(terrain_only, "terrain", true);
-    for (const LinkShape& shape : robot.collision_shapes()) {
-      shapes.push_back({shape, make_shape(shape), bounding_radius(shape)});
-    }
-    for (size_t i = 0; i < shapes.size(); ++i) {
-      for (size_t j = i + 1; j < shapes.size(); ++j) {
-        if (!adjacent(shapes[i].shape.link, shapes[j].shape.link)) {
-          self_pairs.emplace_back(static_cast<int>(i), static_cast<int>(j));
-        }
-      }
-    }
-  }
-
-  const fcl::CollisionGeometryd* other(int k, bool self) const {
-    return self ? shapes[k].geometry.get()
-                : static_cast<const fcl::CollisionGeometryd*>(maps[k].geometry.get());
   }
 };
 
 OctreeWorld::OctreeWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const VoxelMap& map,
                          const OctreeWorldOptions& options)
-    : CollisionWorld(robot, X_WB), impl_(std::make_unique<Impl>()) {
-  impl_->build(robot, map, options);
+    : CollisionWorld(robot, X_WB), impl_(std::make_unique<Impl>(robot)) {
+  impl_->build(map, options);
   impl_->source = map;
   sort_unique(&impl_->source.occupied);
 }
@@ -177,71 +121,16 @@ double OctreeWorld::query_resolution_m() const { return impl_->resolution; }
 size_t OctreeWorld::num_voxels() const { return impl_->voxels; }
 
 bool OctreeWorld::do_is_valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
-  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
-  fcl::CollisionRequestd request;
-  bool collides = false;
-  impl_->for_each_pair(poses, allow, 0.0, [&](int i, int k, bool self) {
-    fcl::CollisionResultd result;
-    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
-    fcl::collide(impl_->shapes[i].geometry.get(), poses[i], impl_->other(k, self), X_other, request,
-                 result);
-    collides = result.isCollision();
-    return !collides;
-  });
-  return !collides;
+  return impl_->queries.is_valid(impl_->queries.shape_poses(robot(), X_WB(), q), allow);
 }
 
 void OctreeWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow,
                            CollisionResult* out) const {
-  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
-  fcl::CollisionRequestd request(1, true);
-  impl_->for_each_pair(poses, allow, 0.0, [&](int i, int k, bool self) {
-    fcl::CollisionResultd result;
-    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
-    fcl::collide(impl_->shapes[i].geometry.get(), poses[i], impl_->other(k, self), X_other, request,
-                 result);
-    if (result.isCollision()) {
-      Contact contact;
-      contact.robot_part = impl_->shapes[i].shape.name;
-      contact.self = self;
-      contact.other = self ? impl_->shapes[k].shape.name : impl_->maps[k].name;
-      if (result.numContacts() > 0) contact.p_W = result.getContact(0).pos;
-      out->contacts.push_back(std::move(contact));
-    }
-    return true;
-  });
-  out->valid = out->contacts.empty();
-  if (!out->valid) {
-    std::ostringstream os;
-    for (size_t c = 0; c < out->contacts.size(); ++c) {
-      os << (c ? ", " : "") << out->contacts[c].robot_part << " touches " << out->contacts[c].other;
-    }
-    out->reason = os.str();
-  }
+  impl_->queries.check(impl_->queries.shape_poses(robot(), X_WB(), q), allow, out);
 }
 
 double OctreeWorld::do_clearance(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
-  const auto poses = impl_->shape_poses(robot(), X_WB(), q);
-  double best = std::numeric_limits<double>::infinity();
-  fcl::DistanceRequestd request;
-  impl_->for_each_pair(poses, allow, 1e3, [&](int i, int k, bool self) {
-    const auto& a = impl_->shapes[i];
-    if (!self) {
-      // Only maps whose bounds come closer than the best distance so far can lower it.
-      const Eigen::Vector3d c = poses[i].translation();
-      const double r = a.radius + best;
-      if (std::isfinite(best) &&
-          !impl_->maps[k].bounds_W.intersects(Eigen::AlignedBox3d(c.array() - r, c.array() + r))) {
-        return true;
-      }
-    }
-    fcl::DistanceResultd result;
-    const fcl::Transform3d X_other = self ? poses[k] : fcl::Transform3d::Identity();
-    fcl::distance(a.geometry.get(), poses[i], impl_->other(k, self), X_other, request, result);
-    best = std::min(best, std::max(0.0, result.min_distance));
-    return best > 0.0;
-  });
-  return best;
+  return impl_->queries.clearance(impl_->queries.shape_poses(robot(), X_WB(), q), allow);
 }
 
 PointProximity OctreeWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const {
