@@ -55,23 +55,32 @@ RayCaster::~RayCaster() = default;
 
 namespace {
 
+// One ray's fields, for a single ray (RTCRayHit, `lane` returns the field) and for a lane of a
+// packet (RTCRayHit8, `lane` returns the field's element of that lane).
+template <typename RayHitT, typename Lane>
+void fill_ray(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float t_min, float t_max,
+              RayHitT& rh, Lane lane) {
+  lane(rh.ray.org_x) = o.x();
+  lane(rh.ray.org_y) = o.y();
+  lane(rh.ray.org_z) = o.z();
+  lane(rh.ray.dir_x) = d.x();
+  lane(rh.ray.dir_y) = d.y();
+  lane(rh.ray.dir_z) = d.z();
+  lane(rh.ray.tnear) = t_min;
+  lane(rh.ray.tfar) = t_max;
+  lane(rh.ray.time) = 0.0f;
+  lane(rh.ray.mask) = 0xFFFFFFFFu;
+  lane(rh.ray.id) = 0;
+  lane(rh.ray.flags) = 0;
+  lane(rh.hit.geomID) = RTC_INVALID_GEOMETRY_ID;
+  lane(rh.hit.primID) = RTC_INVALID_GEOMETRY_ID;
+  lane(rh.hit.instID[0]) = RTC_INVALID_GEOMETRY_ID;
+}
+
 void fill_ray(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float t_min, float t_max,
               RTCRayHit& rh) {
-  rh.ray.org_x = o.x();
-  rh.ray.org_y = o.y();
-  rh.ray.org_z = o.z();
-  rh.ray.dir_x = d.x();
-  rh.ray.dir_y = d.y();
-  rh.ray.dir_z = d.z();
-  rh.ray.tnear = t_min;
-  rh.ray.tfar = t_max;
-  rh.ray.time = 0.0f;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  fill_ray(
+      o, d, t_min, t_max, rh, [](auto& field) -> auto& { return field; });
 }
 
 RayHit to_hit(unsigned geom_id, float tfar, float ng_x, float ng_y, float ng_z,
@@ -111,21 +120,8 @@ void RayCaster::cast_batch(const Eigen::Vector3f& origin_W,
           const size_t i = i0 + k;
           valid[k] = i < n ? -1 : 0;
           const Eigen::Vector3f& d = directions_W[i < n ? i : n - 1];
-          p.ray.org_x[k] = origin_W.x();
-          p.ray.org_y[k] = origin_W.y();
-          p.ray.org_z[k] = origin_W.z();
-          p.ray.dir_x[k] = d.x();
-          p.ray.dir_y[k] = d.y();
-          p.ray.dir_z[k] = d.z();
-          p.ray.tnear[k] = t_min;
-          p.ray.tfar[k] = t_max;
-          p.ray.time[k] = 0.0f;
-          p.ray.mask[k] = 0xFFFFFFFFu;
-          p.ray.id[k] = 0;
-          p.ray.flags[k] = 0;
-          p.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-          p.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
-          p.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+          fill_ray(
+              origin_W, d, t_min, t_max, p, [k](auto& field) -> auto& { return field[k]; });
         }
         rtcIntersect8(valid, impl_->scene, &context, &p);
         for (size_t k = 0; k < 8 && i0 + k < n; ++k) {
@@ -155,33 +151,10 @@ RayHit RayCaster::cast(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& d
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   RTCRayHit rh;
-  rh.ray.org_x = origin_W.x();
-  rh.ray.org_y = origin_W.y();
-  rh.ray.org_z = origin_W.z();
-  rh.ray.dir_x = direction_W.x();
-  rh.ray.dir_y = direction_W.y();
-  rh.ray.dir_z = direction_W.z();
-  rh.ray.tnear = t_min;
-  rh.ray.tfar = t_max;
-  rh.ray.time = 0.0f;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  fill_ray(origin_W, direction_W, t_min, t_max, rh);
   rtcIntersect1(impl_->scene, &context, &rh);
-  RayHit out;
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return out;
-  out.hit = true;
-  out.distance_m = rh.ray.tfar;
-  out.mesh = impl_->mesh_of_geometry[rh.hit.geomID];
-  Eigen::Vector3f n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
-  const float len = n.norm();
-  if (len > 0.0f) n /= len;
-  if (n.dot(direction_W) > 0.0f) n = -n;
-  out.normal_W = n;
-  return out;
+  return to_hit(rh.hit.geomID, rh.ray.tfar, rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z, direction_W,
+                impl_->mesh_of_geometry);
 }
 
 }  // namespace backhoe
