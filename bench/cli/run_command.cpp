@@ -34,7 +34,7 @@ class RunCommand final : public Command {
                     "Planning budget per phase in collision checks (0: none; the same seed "
                     "stops at the same check on any machine)");
     run->add_option("--param", params_, "Planner parameter NAME=VALUE (repeatable)");
-    run->add_option("--backend", o.backend,
+    run->add_option("--backend", backend_text_,
                     "Collision backend to plan on: exact, fast, fast-exact (fast, confirmed by "
                     "exact) or octree (map backends use a map "
                     "voxelised from the scene); paths are always checked on the exact scene");
@@ -46,7 +46,7 @@ class RunCommand final : public Command {
     run->add_flag("--dig-pile", o.dig_pile,
                   "Dig run: the dig sites' terrain is cuttable soil and the bucket starts empty; "
                   "scores the fill factor and the cut, scooped, spilled and delivered volumes");
-    run->add_option("--map-source", o.map_source,
+    run->add_option("--map-source", map_source_text_,
                     "Map of the map backends: oracle (voxelised scene) or perceived (the sensor "
                     "rig and perception pipeline at the initial pose)");
     run->add_option("--scan-sweep", o.scan_sweep_deg,
@@ -88,6 +88,8 @@ class RunCommand final : public Command {
       }
       options_.params.emplace_back(p.substr(0, eq), p.substr(eq + 1));
     }
+    options_.backend = parse_backend_flag(backend_text_);
+    options_.map_source = parse_map_source_flag(map_source_text_, options_.backend);
     const TrialSummary summary = run_trial(options_);
     std::cout << summary.text;
     return 0;
@@ -97,6 +99,8 @@ class RunCommand final : public Command {
   RunOptions options_;
   std::vector<std::string> params_;
   std::string perturbation_text_;
+  std::string backend_text_ = "exact";
+  std::string map_source_text_ = "oracle";
 };
 
 }  // namespace

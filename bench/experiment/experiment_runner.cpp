@@ -68,11 +68,11 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
                                    "--time-limit",
                                    number_text(spec.time_limit_s),
                                    "--backend",
-                                   t.collision.backend};
+                                   to_text(t.collision.backend)};
   append_budget_args(spec.budget, &args);
-  if (t.collision.backend != "exact") {
+  if (uses_map(t.collision.backend)) {
     args.insert(args.end(), {"--map-resolution", number_text(t.collision.map_resolution_m),
-                             "--map-source", t.collision.map_source});
+                             "--map-source", to_text(t.collision.map_source)});
   }
   if (!spec.task.empty()) args.insert(args.end(), {"--task", spec.task});
   for (const auto& [k, v] : t.planner.params) args.insert(args.end(), {"--param", k + "=" + v});
@@ -163,14 +163,14 @@ TrialOutcome outcome_of(int status, const rusage& usage, bool killed_for_time, d
   o.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;
   const bool has_result = fs::is_regular_file(dir / "result.json");
   if (killed_for_time) {
-    o.outcome = "timeout";
+    o.outcome = ProcessOutcome::kTimeout;
     o.signal = SIGKILL;
     o.message = "killed after the wall-clock limit";
   } else if (WIFSIGNALED(status)) {
     o.signal = WTERMSIG(status);
     // The kernel sends SIGKILL at the hard CPU limit (the soft one's SIGXCPU may be ignored).
     const bool cpu_limit = o.signal == SIGXCPU || (o.signal == SIGKILL && cpu_s >= cpu_limit_s);
-    o.outcome = cpu_limit ? "timeout" : "crashed";
+    o.outcome = cpu_limit ? ProcessOutcome::kTimeout : ProcessOutcome::kCrashed;
     o.external_signal = !cpu_limit && is_external_signal(o.signal);
     o.message = std::string("terminated by signal ") + std::to_string(o.signal) + " (" +
                 strsignal(o.signal) + ")" +
@@ -178,16 +178,16 @@ TrialOutcome outcome_of(int status, const rusage& usage, bool killed_for_time, d
   } else {
     o.exit_code = WEXITSTATUS(status);
     if (o.exit_code == 0 && has_result) {
-      o.outcome = "ok";
+      o.outcome = ProcessOutcome::kOk;
     } else if (o.exit_code == 3) {
-      o.outcome = "out_of_memory";
+      o.outcome = ProcessOutcome::kOutOfMemory;
     } else if (o.exit_code == 2) {
-      o.outcome = "error";
+      o.outcome = ProcessOutcome::kError;
     } else {
-      o.outcome = "crashed";
+      o.outcome = ProcessOutcome::kCrashed;
     }
   }
-  if (o.outcome != "ok") {
+  if (o.outcome != ProcessOutcome::kOk) {
     const std::string t = tail_of(dir / "trial.log", 600);
     o.message += (o.message.empty() ? "" : "; ") + t;
   }
@@ -288,8 +288,8 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
        {"planner", t.planner.name},
        {"planner_label", t.planner.label},
        {"params", t.planner.params},
-       {"backend", t.collision.backend},
-       {"map_source", t.collision.map_source},
+       {"backend", to_text(t.collision.backend)},
+       {"map_source", to_text(t.collision.map_source)},
        {"map_resolution_m", t.collision.map_resolution_m},
        {"hydraulics", t.hydraulics},
        {"dig", t.soil ? "soil" : "filled"},
@@ -303,7 +303,7 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
 }
 
 void write_status_json(const fs::path& dir, const TrialOutcome& o, const json& earlier_attempts) {
-  json j = {{"outcome", o.outcome},
+  json j = {{"outcome", to_text(o.outcome)},
             {"exit_code", o.exit_code},
             {"signal", o.signal},
             {"wall_s", o.wall_s},
@@ -544,8 +544,8 @@ class TrialPool {
       write_status_json(dir, o, r.earlier_attempts);
       eta_.finished(r.trial, wall);
       ++done_;
-      if (o.outcome != "ok") ++failures_;
-      draw(r.trial.id + ": " + o.outcome, out);
+      if (o.outcome != ProcessOutcome::kOk) ++failures_;
+      draw(r.trial.id + ": " + to_text(o.outcome), out);
       running_.erase(running_.begin() + static_cast<long>(i));
       any = true;
     }
@@ -583,6 +583,22 @@ class TrialPool {
 };
 
 }  // namespace
+
+std::string to_text(ProcessOutcome outcome) {
+  switch (outcome) {
+    case ProcessOutcome::kOk:
+      return "ok";
+    case ProcessOutcome::kCrashed:
+      return "crashed";
+    case ProcessOutcome::kTimeout:
+      return "timeout";
+    case ProcessOutcome::kOutOfMemory:
+      return "out_of_memory";
+    case ProcessOutcome::kError:
+      return "error";
+  }
+  return "?";
+}
 
 bool is_external_signal(int signal) {
   return signal == SIGKILL || signal == SIGTERM || signal == SIGINT || signal == SIGHUP ||

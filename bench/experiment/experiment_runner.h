@@ -42,9 +42,15 @@ constexpr int kExperimentSigterm = 143;  ///< interrupted by SIGTERM (128 + 15);
 /// resume. SIGSEGV, SIGABRT, SIGBUS, SIGFPE, SIGILL are the trial's own crash and are kept.
 bool is_external_signal(int signal);
 
+/// How a trial's process ended; status.json's "outcome" is its text (to_text).
+enum class ProcessOutcome { kOk, kCrashed, kTimeout, kOutOfMemory, kError };
+
+/// "ok", "crashed", "timeout", "out_of_memory" or "error".
+std::string to_text(ProcessOutcome outcome);
+
 /// How a finished trial ended, as the parent saw it.
 struct TrialOutcome {
-  std::string outcome;  ///< "ok", "crashed", "timeout", "out_of_memory" or "error"
+  ProcessOutcome outcome = ProcessOutcome::kOk;
   int exit_code = 0;
   int signal = 0;
   double wall_s = 0.0;

@@ -104,8 +104,8 @@ std::string number_text(double v) {
 }
 
 std::string CollisionSetting::label() const {
-  if (backend == "exact") return "exact";
-  return backend + "-" + map_source + "-" + number_text(map_resolution_m);
+  if (!uses_map(backend)) return to_text(backend);
+  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m);
 }
 
 double ExperimentSpec::resolved_wall_s() const {
@@ -199,25 +199,26 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
     for (const auto& e : c) {
       check_keys(path, e, {"backend", "map", "resolution"}, "collision");
       CollisionSetting setting;
-      if (e["backend"]) setting.backend = as<std::string>(path, e["backend"], "backend", "text");
-      if (e["map"]) setting.map_source = as<std::string>(path, e["map"], "map", "text");
+      const std::string backend =
+          e["backend"] ? as<std::string>(path, e["backend"], "backend", "text") : "exact";
+      const std::string map = e["map"] ? as<std::string>(path, e["map"], "map", "text") : "oracle";
       if (e["resolution"]) {
         setting.map_resolution_m = as<double>(path, e["resolution"], "resolution", "metres");
       }
-      if (setting.backend != "exact" && setting.backend != "octree" && setting.backend != "fast" &&
-          setting.backend != "fast-exact") {
+      const std::optional<CollisionBackend> parsed_backend = backend_from_text(backend);
+      if (!parsed_backend) {
+        fail(path, e, "backend '" + backend + "': expected exact, fast-exact, octree or fast");
+      }
+      setting.backend = *parsed_backend;
+      if (setting.backend == CollisionBackend::kFastExact && map != "oracle") {
+        fail(path, e, "backend fast-exact: map '" + map + "', expected oracle");
+      }
+      const std::optional<MapSource> parsed_map = map_source_from_text(map);
+      if (!parsed_map) fail(path, e, "map '" + map + "': expected oracle or perceived");
+      setting.map_source = *parsed_map;
+      if (setting.backend == CollisionBackend::kExact && e["map"]) {
         fail(path, e,
-             "backend '" + setting.backend + "': expected exact, fast-exact, octree or fast");
-      }
-      if (setting.backend == "fast-exact" && setting.map_source != "oracle") {
-        fail(path, e, "backend fast-exact: map '" + setting.map_source + "', expected oracle");
-      }
-      if (setting.map_source != "oracle" && setting.map_source != "perceived") {
-        fail(path, e, "map '" + setting.map_source + "': expected oracle or perceived");
-      }
-      if (setting.backend == "exact" && e["map"]) {
-        fail(path, e,
-             "map '" + setting.map_source +
+             "map '" + map +
                  "' with backend exact: the exact backend plans on the scene itself, not on a "
                  "map; expected backend octree or fast with a map");
       }
@@ -228,7 +229,7 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
                  " m, expected a voxel size in metres from " + number_text(kMinMapResolutionM) +
                  " to " + number_text(kMaxMapResolutionM));
       }
-      if (setting.backend == "exact") setting = CollisionSetting{};  // map settings unused
+      if (!uses_map(setting.backend)) setting = CollisionSetting{};  // map settings unused
       for (const CollisionSetting& other : spec.collision) {
         if (other.label() == setting.label()) {
           fail(path, e,
@@ -506,9 +507,9 @@ json experiment_identity(const ExperimentSpec& spec) {
   }
   json collision = json::array();
   for (const CollisionSetting& c : spec.collision) {
-    collision.push_back(c.backend == "exact" ? json{{"backend", c.backend}}
-                                             : json{{"backend", c.backend},
-                                                    {"map", c.map_source},
+    collision.push_back(!uses_map(c.backend) ? json{{"backend", to_text(c.backend)}}
+                                             : json{{"backend", to_text(c.backend)},
+                                                    {"map", to_text(c.map_source)},
                                                     {"resolution_m", c.map_resolution_m}});
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.

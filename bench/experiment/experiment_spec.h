@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench/trial/collision_choice.h"
 #include "core/scene/perturbation.h"
 
 namespace backhoe {
@@ -28,11 +29,12 @@ constexpr size_t kMaxSeeds = 2000000;             ///< seeds in one file
 /// --force.
 constexpr size_t kMaxTrials = 2000000;
 
-/// The map a trial plans on: backend "exact" (the scene meshes; map source and resolution
-/// unused), "octree" or "fast" on an "oracle" or "perceived" map of `map_resolution_m`.
+/// The map a trial plans on: backend exact (the scene meshes; map source and resolution
+/// unused), octree, fast or fast-exact on an oracle or perceived map of `map_resolution_m`
+/// (bench/trial/collision_choice.h).
 struct CollisionSetting {
-  std::string backend = "exact";
-  std::string map_source = "oracle";
+  CollisionBackend backend = CollisionBackend::kExact;
+  MapSource map_source = MapSource::kOracle;
   double map_resolution_m = 0.1;
   /// "exact", "octree-perceived-0.1", ...: used in trial ids and OMPL experiment names.
   std::string label() const;

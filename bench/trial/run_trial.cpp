@@ -107,6 +107,13 @@ std::string fixed(double v, int digits) {
   return os.str();
 }
 
+[[noreturn]] void throw_fast_exact_map(const std::string& map_source) {
+  throw std::invalid_argument(
+      "--backend fast-exact filters the exact scene with its oracle map: "
+      "--map-source '" +
+      map_source + "' is not supported (expected oracle)");
+}
+
 // Everything that can be wrong with the options themselves (the files are checked as they load).
 void validate_options(const RunOptions& options) {
   if (!(options.time_limit_s >= 0.0) || !(options.time_limit_s <= kMaxPhaseTimeLimitS)) {
@@ -118,26 +125,14 @@ void validate_options(const RunOptions& options) {
     throw std::invalid_argument("--cpu-time-limit " + std::to_string(options.cpu_time_limit_s) +
                                 ": expected a finite number of seconds >= 0");
   }
-  if (options.backend != "exact" && options.backend != "fast" && options.backend != "octree" &&
-      options.backend != "fast-exact") {
-    throw std::invalid_argument("--backend '" + options.backend +
-                                "': expected exact, fast, fast-exact or octree");
-  }
-  if (options.backend == "fast-exact" && options.map_source != "oracle") {
-    throw std::invalid_argument(
-        "--backend fast-exact filters the exact scene with its oracle map: "
-        "--map-source '" +
-        options.map_source + "' is not supported (expected oracle)");
-  }
-  if (options.map_source != "oracle" && options.map_source != "perceived") {
-    throw std::invalid_argument("--map-source '" + options.map_source +
-                                "': expected oracle or perceived");
+  if (options.backend == CollisionBackend::kFastExact && options.map_source != MapSource::kOracle) {
+    throw_fast_exact_map(to_text(options.map_source));
   }
   if (!(options.scan_sweep_deg >= 0.0 && options.scan_sweep_deg <= 360.0)) {
     throw std::invalid_argument("--scan-sweep " + std::to_string(options.scan_sweep_deg) +
                                 ": expected 0 to 360 degrees");
   }
-  if (options.scan_sweep_deg > 0.0 && options.map_source != "perceived") {
+  if (options.scan_sweep_deg > 0.0 && options.map_source != MapSource::kPerceived) {
     throw std::invalid_argument(
         "--scan-sweep without --map-source perceived: the scan builds the perceived map");
   }
@@ -145,7 +140,7 @@ void validate_options(const RunOptions& options) {
     throw std::invalid_argument("--scan-frames " + std::to_string(options.scan_frames) +
                                 ": expected 1 to 360 frames");
   }
-  if (options.map_source == "perceived" && options.backend == "exact") {
+  if (options.map_source == MapSource::kPerceived && options.backend == CollisionBackend::kExact) {
     throw std::invalid_argument(
         "--map-source perceived with --backend exact: the exact backend plans on the scene "
         "itself, not on a map; add --backend octree (or fast) to plan on the perceived map");
@@ -157,6 +152,24 @@ void validate_options(const RunOptions& options) {
 }
 
 }  // namespace
+
+CollisionBackend parse_backend_flag(const std::string& text) {
+  const std::optional<CollisionBackend> backend = backend_from_text(text);
+  if (!backend) {
+    throw std::invalid_argument("--backend '" + text +
+                                "': expected exact, fast, fast-exact or octree");
+  }
+  return *backend;
+}
+
+MapSource parse_map_source_flag(const std::string& text, CollisionBackend backend) {
+  if (backend == CollisionBackend::kFastExact && text != "oracle") throw_fast_exact_map(text);
+  const std::optional<MapSource> source = map_source_from_text(text);
+  if (!source) {
+    throw std::invalid_argument("--map-source '" + text + "': expected oracle or perceived");
+  }
+  return *source;
+}
 
 void check_map_cells(const Scene& scene, double resolution_m, bool force, const std::string& flag) {
   Eigen::AlignedBox3d bounds;
@@ -245,21 +258,22 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
                                                    const fs::path& out_dir) {
   const auto t_world = std::chrono::steady_clock::now();
   auto world = std::make_unique<PlanningWorld>(robot, scene);
-  if (options.backend == "fast-exact") {
+  if (options.backend == CollisionBackend::kFastExact) {
     // The fast checker on the scene's oracle map in front of the exact scene (confirmed_world.h).
     world->map = std::make_unique<ConfirmedWorld>(
         world->exact,
         std::make_shared<FastWorld>(robot, scene.robot.X_WB,
                                     oracle_voxel_map(scene, options.map_resolution_m)));
-  } else if (options.backend == "fast" || options.backend == "octree") {
+  } else if (options.backend == CollisionBackend::kFast ||
+             options.backend == CollisionBackend::kOctree) {
     VoxelMap map;
-    if (options.map_source == "perceived") {
+    if (options.map_source == MapSource::kPerceived) {
       world->perception.emplace();
       map = perceived_map(robot, scene, options, out_dir, &*world->perception);
     } else {
       map = oracle_voxel_map(scene, options.map_resolution_m);
     }
-    if (options.backend == "fast") {
+    if (options.backend == CollisionBackend::kFast) {
       world->map = std::make_unique<FastWorld>(robot, scene.robot.X_WB, map);
     } else {
       world->map = std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map);
@@ -476,7 +490,7 @@ TrialSummary run_trial(const RunOptions& options) {
   for (const auto& [name, value] : options.params) planner->params().set(name, value);
   const TaskSequencer sequencer(scene, robot, options.task);
   validate_options(options);
-  if (options.backend != "exact") {
+  if (uses_map(options.backend)) {
     check_map_cells(scene, options.map_resolution_m, options.force, "--map-resolution");
   }
   const fs::path out_dir = make_out_dir(options.out_dir);
@@ -496,7 +510,7 @@ TrialSummary run_trial(const RunOptions& options) {
   for (const ParamSet::Info& p : planner->params().list()) result.planner_params[p.name] = p.value;
   result.collision_backend = world->planning().name();
   result.map_resolution_m = world->map ? options.map_resolution_m : 0.0;
-  result.map_source = world->map ? options.map_source : std::string("none");
+  result.map_source = world->map ? to_text(options.map_source) : std::string("none");
   result.perception = world->perception;
   result.seed = options.seed;
   result.time_limit_s = options.time_limit_s;

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "bench/trial/collision_choice.h"
 #include "core/scene/perturbation.h"
 
 namespace backhoe {
@@ -24,6 +25,13 @@ constexpr double kMaxMapCells = 5.0e7;
 /// than kMaxMapCells cells, unless `force`.
 void check_map_cells(const Scene& scene, double resolution_m, bool force, const std::string& flag);
 
+/// `run --backend TEXT` as typed; throws std::invalid_argument naming the flag, the text and the
+/// backends there are.
+CollisionBackend parse_backend_flag(const std::string& text);
+/// `run --map-source TEXT` with that backend; throws std::invalid_argument naming the flag, the
+/// text and what is expected (fast-exact takes the oracle map only).
+MapSource parse_map_source_flag(const std::string& text, CollisionBackend backend);
+
 struct RunOptions {
   std::string scene_file;
   std::string planner;
@@ -37,11 +45,11 @@ struct RunOptions {
   uint64_t check_limit = 0;
   std::vector<std::pair<std::string, std::string>> params;
   double check_dt_s = 0.01;  ///< sample period of the independent path check
-  /// Collision backend the planners plan against: "exact" (FCL on the scene meshes), "fast"
-  /// (spheres against a distance field) or "octree" (fcl::OcTree); the map backends use an
-  /// oracle map voxelised from the scene at `map_resolution_m` until perception feeds them.
+  /// Collision backend the planners plan against (bench/trial/collision_choice.h): exact (FCL on
+  /// the scene meshes), fast (spheres against a distance field), fast-exact or octree
+  /// (fcl::OcTree); the map backends use a map of `map_resolution_m` from `map_source`.
   /// The independent check and the constraint scores always use the exact scene.
-  std::string backend = "exact";
+  CollisionBackend backend = CollisionBackend::kExact;
   double map_resolution_m = 0.1;
   /// Execute the joined trajectory in the Bullet harness when every phase solved (core/sim):
   /// result.json gets "execution", the folder executed.csv and particles.csv.
@@ -59,11 +67,11 @@ struct RunOptions {
   bool export_failures = true;
   std::string failure_export_slots;
   int max_failure_exports = 10;
-  /// Where the map backends' map comes from: "oracle" (voxelised from the scene) or
-  /// "perceived" (one frame of the sensor rig at the initial pose through the perception
+  /// Where the map backends' map comes from: oracle (voxelised from the scene) or
+  /// perceived (one frame of the sensor rig at the initial pose through the perception
   /// pipeline, sensor noise from derive_seed(seed, "perception"); its OctoMap is the map, and
   /// result.json records the perception time and the map's IoU against the ground truth).
-  std::string map_source = "oracle";
+  MapSource map_source = MapSource::kOracle;
   /// Perceived maps: a swing sweep of this many degrees about the start pose before the task
   /// (core/perception swing_sweep), `scan_frames` frames fused into the map; 0: one frame at
   /// the start pose. The sweep's duration is recorded (perception.scan_time_s).

@@ -74,7 +74,7 @@ TEST_F(ExperimentBudget, FastExactIsABackendOnTheOracleMapOnly) {
   const ExperimentSpec spec =
       load("collision: [{backend: fast-exact, map: oracle, resolution: 0.1}]");
   ASSERT_EQ(spec.collision.size(), 1u);
-  EXPECT_EQ(spec.collision[0].backend, "fast-exact");
+  EXPECT_EQ(spec.collision[0].backend, CollisionBackend::kFastExact);
   EXPECT_EQ(spec.collision[0].label(), "fast-exact-oracle-0.1");
   try {
     load("collision: [{backend: fast-exact, map: perceived}]");

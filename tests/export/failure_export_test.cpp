@@ -278,8 +278,8 @@ TEST(FailureExportOfAPerceivedTrial, ShowsTheMapTheTrialPlannedOn) {
   run.planner = "interpolation";
   run.seed = 5;
   run.out_dir = trial.string();
-  run.backend = "octree";
-  run.map_source = "perceived";
+  run.backend = CollisionBackend::kOctree;
+  run.map_source = MapSource::kPerceived;
   run.execute = false;
   run.export_failures = false;
   run_trial(run);
