@@ -120,18 +120,36 @@ void ParamSet::declare_bool(const std::string& name, bool* field, const std::str
 
 void ParamSet::declare_enum(const std::string& name, std::string* field,
                             std::vector<std::string> choices, const std::string& description) {
+  declare_choice(
+      name, choices, description, [field, choices](size_t i) { *field = choices[i]; },
+      [field] { return *field; });
+}
+
+void ParamSet::declare_choice(const std::string& name, std::vector<std::string> choices,
+                              const std::string& description, std::function<void(size_t)> set,
+                              std::function<std::string()> get) {
   std::string range;
   for (const auto& c : choices) range += (range.empty() ? "" : "|") + c;
   Param p;
   p.info = {name, "enum", "", range, description};
   p.setter = [=](const std::string& text) {
-    if (std::find(choices.begin(), choices.end(), text) == choices.end()) {
-      bad_value(name, text, "one of " + range);
-    }
-    *field = text;
+    const auto it = std::find(choices.begin(), choices.end(), text);
+    if (it == choices.end()) bad_value(name, text, "one of " + range);
+    set(static_cast<size_t>(it - choices.begin()));
   };
-  p.getter = [=] { return *field; };
+  p.getter = std::move(get);
   params_[name] = std::move(p);
+}
+
+void declare_timing_params(ParamSet* params, double* acceleration_limit_rad_s2,
+                           double* velocity_scale, double* sample_dt_s) {
+  params->declare_double(
+      "acceleration_limit", acceleration_limit_rad_s2, 0.01, 100.0,
+      "cap on the URDF joint acceleration limits of the time parameterisation [rad/s^2]");
+  params->declare_double("velocity_scale", velocity_scale, 0.01, 1.0,
+                         "fraction of the URDF joint velocity limits used for timing");
+  params->declare_double("sample_dt", sample_dt_s, 1e-3, 1.0,
+                         "output trajectory sample period [s]");
 }
 
 void ParamSet::set(const std::string& name, const std::string& value) {

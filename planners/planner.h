@@ -136,6 +136,24 @@ class ParamSet {
   void declare_bool(const std::string& name, bool* field, const std::string& description);
   void declare_enum(const std::string& name, std::string* field, std::vector<std::string> choices,
                     const std::string& description);
+  /// A typed enum setting: its text only at this boundary (`choices` pairs each value with the
+  /// text that sets it, listed in that order).
+  template <typename E>
+  void declare_enum(const std::string& name, E* field,
+                    std::vector<std::pair<E, std::string>> choices,
+                    const std::string& description) {
+    std::vector<std::string> texts;
+    for (const auto& c : choices) texts.push_back(c.second);
+    declare_choice(
+        name, std::move(texts), description,
+        [field, choices](size_t i) { *field = choices[i].first; },
+        [field, choices] {
+          for (const auto& [value, text] : choices) {
+            if (value == *field) return text;
+          }
+          return std::string();
+        });
+  }
 
   bool has(const std::string& name) const { return params_.count(name) > 0; }
   /// Sets from text; throws std::invalid_argument naming the parameter, the value and the range.
@@ -150,8 +168,18 @@ class ParamSet {
     std::function<void(const std::string&)> setter;
     std::function<std::string()> getter;
   };
+  // An enum of `choices`: set(i) takes the index of the text given, get() the current text.
+  void declare_choice(const std::string& name, std::vector<std::string> choices,
+                      const std::string& description, std::function<void(size_t)> set,
+                      std::function<std::string()> get);
+
   std::map<std::string, Param> params_;
 };
+
+/// The time parameterisation's settings of a planner that times a geometric path
+/// (acceleration_limit [rad/s^2], velocity_scale, sample_dt [s]), declared alike everywhere.
+void declare_timing_params(ParamSet* params, double* acceleration_limit_rad_s2,
+                           double* velocity_scale, double* sample_dt_s);
 
 class Planner {
  public:

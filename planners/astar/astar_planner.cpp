@@ -374,13 +374,8 @@ AstarPlanner::AstarPlanner(bool constrained) : constrained_(constrained) {
                          "largest joint step between collision checks on an edge [rad]");
   params_.declare_bool("shortcut", &settings_.shortcut,
                        "greedily replace lattice corners by straight valid segments");
-  params_.declare_double(
-      "acceleration_limit", &settings_.acceleration_limit_rad_s2, 0.01, 100.0,
-      "cap on the URDF joint acceleration limits of the time parameterisation [rad/s^2]");
-  params_.declare_double("velocity_scale", &settings_.velocity_scale, 0.01, 1.0,
-                         "fraction of the URDF joint velocity limits used for timing");
-  params_.declare_double("sample_dt", &settings_.sample_dt_s, 1e-3, 1.0,
-                         "output trajectory sample period [s]");
+  declare_timing_params(&params_, &settings_.acceleration_limit_rad_s2, &settings_.velocity_scale,
+                        &settings_.sample_dt_s);
 }
 
 PlanResult AstarPlanner::solve(const PlanningProblem& problem) {

@@ -662,17 +662,14 @@ OmplPlanner::OmplPlanner(const std::string& algorithm, bool constrained)
   params_.declare_bool("simplify", &settings_.simplify,
                        "shortcut the path with OMPL's PathSimplifier (reduce vertices, shortcut)");
   if (constrained_) {
-    params_.declare_enum("manifold", &settings_.manifold, {"exact", "projected"},
+    params_.declare_enum("manifold", &settings_.manifold,
+                         {{OmplSettings::Manifold::kExact, "exact"},
+                          {OmplSettings::Manifold::kProjected, "projected"}},
                          "how the bucket-angle band is kept: exact (plan in swing, boom, stick, "
                          "psi with the bucket derived) or projected (OMPL ProjectedStateSpace)");
   }
-  params_.declare_double(
-      "acceleration_limit", &settings_.acceleration_limit_rad_s2, 0.01, 100.0,
-      "cap on the URDF joint acceleration limits of the time parameterisation [rad/s^2]");
-  params_.declare_double("velocity_scale", &settings_.velocity_scale, 0.01, 1.0,
-                         "fraction of the URDF joint velocity limits used for timing");
-  params_.declare_double("sample_dt", &settings_.sample_dt_s, 1e-3, 1.0,
-                         "output trajectory sample period [s]");
+  declare_timing_params(&params_, &settings_.acceleration_limit_rad_s2, &settings_.velocity_scale,
+                        &settings_.sample_dt_s);
 }
 
 OmplPlanner::~OmplPlanner() = default;
@@ -723,7 +720,8 @@ std::optional<PlanResult> OmplPlanner::prepare_query(const PlanningProblem& prob
   goal_psi = unwrap_near(problem.goal.pose.psi, ref);
   q->psi_goal_lo = std::max(goal_psi - problem.goal.psi_tolerance_rad, q->band_lo);
   q->psi_goal_hi = std::min(goal_psi + problem.goal.psi_tolerance_rad, q->band_hi);
-  chart.mode = settings_.manifold == "projected" ? Chart::Mode::kProjected : Chart::Mode::kPsi;
+  chart.mode = settings_.manifold == OmplSettings::Manifold::kProjected ? Chart::Mode::kProjected
+                                                                        : Chart::Mode::kPsi;
   if (q->psi_goal_lo > q->psi_goal_hi + 1e-12) {
     return fail(PlannerStatus::kInvalidGoal,
                 "goal: psi " + fmt(goal_psi) + " +- " + fmt(problem.goal.psi_tolerance_rad) +

@@ -60,15 +60,16 @@ namespace backhoe {
 struct OmplSettings {
   double range_rad = 0.0;  ///< RRT-family extension length; 0 lets OMPL choose (0.2 x extent)
   double goal_bias = 0.05;
-  double check_resolution_rad = 0.005;     ///< joint step of motion validation (tip ~4 cm)
-  bool simplify = true;                    ///< OMPL PathSimplifier: reduce vertices + shortcut
-  int iterations = 400;                    ///< RRT*: iterations before stopping once solved
-  int max_nearest_neighbors = 10;          ///< PRM
-  double rewire_factor = 1.1;              ///< RRT*, BIT*
-  int samples_per_batch = 100;             ///< BIT*
-  double border_fraction = 0.9;            ///< KPIECE1
-  int prm_batch = 50;                      ///< PRM: roadmap samples between solution checks
-  std::string manifold = "exact";          ///< constrained variants: exact | projected
+  double check_resolution_rad = 0.005;  ///< joint step of motion validation (tip ~4 cm)
+  bool simplify = true;                 ///< OMPL PathSimplifier: reduce vertices + shortcut
+  int iterations = 400;                 ///< RRT*: iterations before stopping once solved
+  int max_nearest_neighbors = 10;       ///< PRM
+  double rewire_factor = 1.1;           ///< RRT*, BIT*
+  int samples_per_batch = 100;          ///< BIT*
+  double border_fraction = 0.9;         ///< KPIECE1
+  int prm_batch = 50;                   ///< PRM: roadmap samples between solution checks
+  /// Constrained variants: kExact ("exact") or kProjected ("projected"), see above.
+  enum class Manifold { kExact, kProjected } manifold = Manifold::kExact;
   double acceleration_limit_rad_s2 = 1.0;  ///< time parameterisation
   double velocity_scale = 1.0;             ///< fraction of the URDF velocity limits
   double sample_dt_s = 0.02;               ///< output sample period

@@ -246,5 +246,29 @@ TEST(ParamSet, RejectsOutOfRangeAndMalformedValues) {
   EXPECT_EQ(range, 2.5) << "a rejected value leaves the old one";
 }
 
+TEST(ParamSet, TypedEnumIsTextOnlyAtTheBoundary) {
+  enum class Mode { kFirst, kSecond };
+  ParamSet params;
+  Mode mode = Mode::kFirst;
+  params.declare_enum("mode", &mode, {{Mode::kFirst, "first"}, {Mode::kSecond, "second"}}, "mode");
+  EXPECT_EQ(params.get("mode"), "first");
+  params.set("mode", "second");
+  EXPECT_EQ(mode, Mode::kSecond);
+  EXPECT_EQ(params.get("mode"), "second");
+  const std::vector<ParamSet::Info> list = params.list();
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0].type, "enum");
+  EXPECT_EQ(list[0].range, "first|second");
+  EXPECT_EQ(list[0].value, "second");
+  try {
+    params.set("mode", "third");
+    ADD_FAILURE() << "mode=third accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("parameter 'mode'"));
+    EXPECT_THAT(e.what(), HasSubstr("one of first|second"));
+  }
+  EXPECT_EQ(mode, Mode::kSecond) << "a rejected value leaves the old one";
+}
+
 }  // namespace
 }  // namespace backhoe
