@@ -241,22 +241,13 @@ BENCHMARK(BM_RRTConnect_Carry_CheckBreakdown)
     ->ArgName("backend")
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
-BENCHMARK(BM_RRTConnectConstrained_Carry_ExactManifold)
-    ->Arg(0)
-    ->Arg(1)
-    ->Arg(2)
-    ->Arg(4)
-    ->ArgName("backend")
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(20);
-BENCHMARK(BM_RRTConnectConstrained_Carry_ProjectedManifold)
-    ->Arg(0)
-    ->Arg(1)
-    ->Arg(2)
-    ->Arg(4)
-    ->ArgName("backend")
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(20);
+// The constrained variants on exact, octree, fast and fast-exact (kBackends' indices).
+void constrained_backends(benchmark::internal::Benchmark* b) {
+  b->Arg(0)->Arg(1)->Arg(2)->Arg(4)->ArgName("backend")->Unit(benchmark::kMillisecond);
+  b->Iterations(20);
+}
+BENCHMARK(BM_RRTConnectConstrained_Carry_ExactManifold)->Apply(constrained_backends);
+BENCHMARK(BM_RRTConnectConstrained_Carry_ProjectedManifold)->Apply(constrained_backends);
 
 }  // namespace
 }  // namespace backhoe
