@@ -87,6 +87,22 @@ class Reader {
   std::string where_;
 };
 
+// The writing side of a fields() list: each field under its key, a joint vector as 4 numbers.
+class Writer {
+ public:
+  explicit Writer(json* j) : j_(j) {}
+  template <typename T>
+  void operator()(const char* key, const T& field) const {
+    (*j_)[key] = field;
+  }
+  void operator()(const char* key, const Eigen::Vector4d& field) const {
+    (*j_)[key] = vec_json(field);
+  }
+
+ private:
+  json* j_;
+};
+
 PlannerStatus parse_status(const std::string& text, const std::string& where) {
   for (int i = 0; i <= static_cast<int>(PlannerStatus::kNoSolution); ++i) {
     if (text == to_string(static_cast<PlannerStatus>(i))) return static_cast<PlannerStatus>(i);
@@ -206,30 +222,30 @@ PhaseResult phase_from_json(const json& j, const std::string& where) {
   return p;
 }
 
+// The fields of PerceptionResult under their result.json keys, for writing (P const) and reading.
+template <typename P, typename Visit>
+void perception_fields(P& p, Visit&& visit) {
+  visit("time_s", p.time_s);
+  visit("scan_frames", p.scan_frames);
+  visit("scan_time_s", p.scan_time_s);
+  visit("map_iou", p.map_iou);
+  visit("precision", p.precision);
+  visit("recall", p.recall);
+  visit("occupied_voxels", p.occupied_voxels);
+  visit("robot_leak_voxels", p.robot_leak_voxels);
+  visit("warnings", p.warnings);
+}
+
 json perception_to_json(const PerceptionResult& p) {
-  return {{"time_s", p.time_s},
-          {"scan_frames", p.scan_frames},
-          {"scan_time_s", p.scan_time_s},
-          {"map_iou", p.map_iou},
-          {"precision", p.precision},
-          {"recall", p.recall},
-          {"occupied_voxels", p.occupied_voxels},
-          {"robot_leak_voxels", p.robot_leak_voxels},
-          {"warnings", p.warnings}};
+  json j = json::object();
+  perception_fields(p, Writer(&j));
+  return j;
 }
 
 PerceptionResult perception_from_json(const json& j, const std::string& where) {
   const Reader r(j, where);
   PerceptionResult p;
-  r.get("time_s", &p.time_s);
-  r.get("scan_frames", &p.scan_frames);
-  r.get("scan_time_s", &p.scan_time_s);
-  r.get("map_iou", &p.map_iou);
-  r.get("precision", &p.precision);
-  r.get("recall", &p.recall);
-  r.get("occupied_voxels", &p.occupied_voxels);
-  r.get("robot_leak_voxels", &p.robot_leak_voxels);
-  r.get("warnings", &p.warnings);
+  perception_fields(p, [&r](const char* key, auto& field) { r.get(key, &field); });
   return p;
 }
 
@@ -395,6 +411,44 @@ Verdict compute_verdict(const TrialResult& result, double spill_threshold) {
   return v;
 }
 
+// The plain fields of TrialExecution under their result.json keys, for writing (E const) and
+// reading; min_clearance_m (null when infinite), failure_mode and contacts are written apart.
+template <typename E, typename Visit>
+void execution_fields(E& e, Visit&& visit) {
+  visit("spill_fraction", e.spill_fraction);
+  visit("delivered_fraction", e.delivered_fraction);
+  visit("fill_factor", e.fill_factor);
+  visit("cut_volume_m3", e.cut_volume_m3);
+  visit("in_bucket_volume_m3", e.in_bucket_volume_m3);
+  visit("spilled_volume_m3", e.spilled_volume_m3);
+  visit("delivered_volume_m3", e.delivered_volume_m3);
+  visit("left_volume_m3", e.left_volume_m3);
+  visit("productivity_m3_h", e.productivity_m3_h);
+  visit("max_tilt_violation_rad", e.max_tilt_violation_rad);
+  visit("tilt_violation_integral_rad_s", e.tilt_violation_integral_rad_s);
+  visit("tracking_rms_rad", e.tracking_rms_rad);
+  visit("tracking_max_rad", e.tracking_max_rad);
+  visit("tracking_max_joint_rad", e.tracking_max_joint_rad);
+  visit("tracking_max_time_s", e.tracking_max_time_s);
+  visit("saturation_fraction", e.saturation_fraction);
+  visit("peak_torque_ratio", e.peak_torque_ratio);
+  visit("cycle_time_s", e.cycle_time_s);
+  visit("energy_J", e.energy_j);
+  visit("executed_collision", e.executed_collision);
+  visit("particle_count", e.particle_count);
+  visit("soil_start", e.soil_start);
+  visit("pile_particle_count", e.pile_particle_count);
+  visit("dig_site", e.dig_site);
+  visit("particle_radius_m", e.particle_radius_m);
+  visit("simulated_time_s", e.simulated_time_s);
+  visit("steps", e.steps);
+  visit("seed", e.seed);
+  visit("time_step_s", e.time_step_s);
+  visit("solver_iterations", e.solver_iterations);
+  visit("hydraulics", e.hydraulics);
+  visit("wall_time_s", e.wall_time_s);
+}
+
 json to_json(const TrialExecution& e) {
   json contacts = json::array();
   for (const ExecutedContact& c : e.contacts) {
@@ -404,67 +458,19 @@ json to_json(const TrialExecution& e) {
                         {"p_W", {c.p_W.x(), c.p_W.y(), c.p_W.z()}},
                         {"depth_m", c.depth_m}});
   }
-  return {{"spill_fraction", e.spill_fraction},
-          {"delivered_fraction", e.delivered_fraction},
-          {"fill_factor", e.fill_factor},
-          {"cut_volume_m3", e.cut_volume_m3},
-          {"in_bucket_volume_m3", e.in_bucket_volume_m3},
-          {"spilled_volume_m3", e.spilled_volume_m3},
-          {"delivered_volume_m3", e.delivered_volume_m3},
-          {"left_volume_m3", e.left_volume_m3},
-          {"productivity_m3_h", e.productivity_m3_h},
-          {"max_tilt_violation_rad", e.max_tilt_violation_rad},
-          {"tilt_violation_integral_rad_s", e.tilt_violation_integral_rad_s},
-          {"tracking_rms_rad", e.tracking_rms_rad},
-          {"tracking_max_rad", e.tracking_max_rad},
-          {"tracking_max_joint_rad", vec_json(e.tracking_max_joint_rad)},
-          {"tracking_max_time_s", vec_json(e.tracking_max_time_s)},
-          {"saturation_fraction", vec_json(e.saturation_fraction)},
-          {"peak_torque_ratio", vec_json(e.peak_torque_ratio)},
-          {"cycle_time_s", e.cycle_time_s},
-          {"energy_J", e.energy_j},
-          {"min_clearance_m", finite_or_null(e.min_clearance_m)},
-          {"executed_collision", e.executed_collision},
-          {"failure_mode", to_string(e.failure)},
-          {"contacts", contacts},
-          {"particle_count", e.particle_count},
-          {"soil_start", e.soil_start},
-          {"pile_particle_count", e.pile_particle_count},
-          {"dig_site", e.dig_site},
-          {"particle_radius_m", e.particle_radius_m},
-          {"simulated_time_s", e.simulated_time_s},
-          {"steps", e.steps},
-          {"seed", e.seed},
-          {"time_step_s", e.time_step_s},
-          {"solver_iterations", e.solver_iterations},
-          {"hydraulics", e.hydraulics},
-          {"wall_time_s", e.wall_time_s}};
+  json j = json::object();
+  execution_fields(e, Writer(&j));
+  j["min_clearance_m"] = finite_or_null(e.min_clearance_m);
+  j["failure_mode"] = to_string(e.failure);
+  j["contacts"] = contacts;
+  return j;
 }
 
 TrialExecution trial_execution_from_json(const json& j, const std::string& where) {
   const Reader r(j, where);
   TrialExecution e;
-  r.get("spill_fraction", &e.spill_fraction);
-  r.get("delivered_fraction", &e.delivered_fraction);
-  r.get("fill_factor", &e.fill_factor);
-  r.get("cut_volume_m3", &e.cut_volume_m3);
-  r.get("in_bucket_volume_m3", &e.in_bucket_volume_m3);
-  r.get("spilled_volume_m3", &e.spilled_volume_m3);
-  r.get("delivered_volume_m3", &e.delivered_volume_m3);
-  r.get("left_volume_m3", &e.left_volume_m3);
-  r.get("productivity_m3_h", &e.productivity_m3_h);
-  r.get("max_tilt_violation_rad", &e.max_tilt_violation_rad);
-  r.get("tilt_violation_integral_rad_s", &e.tilt_violation_integral_rad_s);
-  r.get("tracking_rms_rad", &e.tracking_rms_rad);
-  r.get("tracking_max_rad", &e.tracking_max_rad);
-  r.get("tracking_max_joint_rad", &e.tracking_max_joint_rad);
-  r.get("tracking_max_time_s", &e.tracking_max_time_s);
-  r.get("saturation_fraction", &e.saturation_fraction);
-  r.get("peak_torque_ratio", &e.peak_torque_ratio);
-  r.get("cycle_time_s", &e.cycle_time_s);
-  r.get("energy_J", &e.energy_j);
+  execution_fields(e, [&r](const char* key, auto& field) { r.get(key, &field); });
   r.get("min_clearance_m", &e.min_clearance_m);
-  r.get("executed_collision", &e.executed_collision);
   std::string failure = "none";
   r.get("failure_mode", &failure);
   e.failure = parse_failure(failure, r.where("failure_mode"));
@@ -486,18 +492,6 @@ TrialExecution trial_execution_from_json(const json& j, const std::string& where
       e.contacts.push_back(contact);
     }
   }
-  r.get("particle_count", &e.particle_count);
-  r.get("soil_start", &e.soil_start);
-  r.get("pile_particle_count", &e.pile_particle_count);
-  r.get("dig_site", &e.dig_site);
-  r.get("particle_radius_m", &e.particle_radius_m);
-  r.get("simulated_time_s", &e.simulated_time_s);
-  r.get("steps", &e.steps);
-  r.get("seed", &e.seed);
-  r.get("time_step_s", &e.time_step_s);
-  r.get("solver_iterations", &e.solver_iterations);
-  r.get("hydraulics", &e.hydraulics);
-  r.get("wall_time_s", &e.wall_time_s);
   return e;
 }
 
