@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/micro/random_configuration.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/octree_world.h"
@@ -34,14 +35,7 @@ struct Setup {
     }
     worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map));
     std::mt19937_64 rng(derive_seed(1, "collision_bench"));
-    const auto sample = [&] {
-      Eigen::Vector4d q;
-      for (int j = 0; j < kNumJoints; ++j) {
-        q(j) = std::uniform_real_distribution<double>(robot.limits()[j].lower_rad,
-                                                      robot.limits()[j].upper_rad)(rng);
-      }
-      return q;
-    };
+    const auto sample = [&] { return random_configuration(robot, rng); };
     while (configs.size() < 4096) configs.push_back(sample());
     while (free_configs.size() < 1024) {
       const Eigen::Vector4d q = sample();

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/micro/random_configuration.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/octree_world.h"
@@ -70,11 +71,7 @@ int main(int argc, char** argv) {
     long collisions = 0;
     double exact_seconds = 0.0;
     for (long i = 0; i < n; ++i) {
-      Eigen::Vector4d q;
-      for (int j = 0; j < kNumJoints; ++j) {
-        q(j) = std::uniform_real_distribution<double>(robot.limits()[j].lower_rad,
-                                                      robot.limits()[j].upper_rad)(rng);
-      }
+      const Eigen::Vector4d q = random_configuration(robot, rng);
       ContactAllowance allow;
       allow.bucket_terrain = i % 2 == 1;  // half of them as in a dig phase
       auto t0 = Clock::now();

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/micro/random_configuration.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/octree_world.h"
 #include "core/collision/voxel_map.h"
@@ -130,11 +131,7 @@ int main(int argc, char** argv) {
     std::mt19937_64 rng(derive_seed(2024, "collision_perceived_crosscheck/" + name));
     long right = 0, agree_right = 0, fn_right = 0, fp_right = 0, agree = 0, fn = 0, fp = 0;
     for (long i = 0; i < n; ++i) {
-      Eigen::Vector4d q;
-      for (int j = 0; j < kNumJoints; ++j) {
-        q(j) = std::uniform_real_distribution<double>(robot.limits()[j].lower_rad,
-                                                      robot.limits()[j].upper_rad)(rng);
-      }
+      const Eigen::Vector4d q = random_configuration(robot, rng);
       ContactAllowance allow;
       allow.bucket_terrain = i % 2 == 1;
       const bool truth_valid = exact.is_valid(q, allow);

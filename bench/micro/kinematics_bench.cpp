@@ -6,6 +6,7 @@
 #include <random>
 #include <vector>
 
+#include "bench/micro/random_configuration.h"
 #include "core/robot/backhoe.h"
 
 namespace backhoe {
@@ -21,14 +22,16 @@ std::vector<Eigen::Vector4d> sample_configurations(int n) {
   std::mt19937_64 rng(5);
   std::vector<Eigen::Vector4d> qs;
   for (int i = 0; i < n; ++i) {
-    Eigen::Vector4d q;
-    for (int j = 0; j < kNumJoints; ++j) {
-      q(j) = std::uniform_real_distribution<double>(robot().limits()[j].lower_rad,
-                                                    robot().limits()[j].upper_rad)(rng);
-    }
-    qs.push_back(q);
+    qs.push_back(random_configuration(robot(), rng));
   }
   return qs;
+}
+
+// The task poses of `qs` (what the IK benchmarks solve for).
+std::vector<TaskPose> task_poses(const std::vector<Eigen::Vector4d>& qs) {
+  std::vector<TaskPose> poses;
+  for (const auto& q : qs) poses.push_back(robot().task_pose(q));
+  return poses;
 }
 
 void BM_ForwardKinematicsAllLinks(benchmark::State& state) {
@@ -42,8 +45,7 @@ BENCHMARK(BM_ForwardKinematicsAllLinks);
 
 void BM_ClosedFormIk(benchmark::State& state) {
   const auto qs = sample_configurations(1024);
-  std::vector<TaskPose> poses;
-  for (const auto& q : qs) poses.push_back(robot().task_pose(q));
+  const std::vector<TaskPose> poses = task_poses(qs);
   size_t i = 0;
   for (auto _ : state) {
     const size_t k = i++ & 1023;
@@ -56,8 +58,7 @@ BENCHMARK(BM_ClosedFormIk);
 // stopped at 1e-9 (the closed form's accuracy) or 100 iterations.
 void BM_BaselineDampedLeastSquaresIk(benchmark::State& state) {
   const auto qs = sample_configurations(1024);
-  std::vector<TaskPose> poses;
-  for (const auto& q : qs) poses.push_back(robot().task_pose(q));
+  const std::vector<TaskPose> poses = task_poses(qs);
   size_t i = 0;
   int64_t iterations = 0;
   for (auto _ : state) {
