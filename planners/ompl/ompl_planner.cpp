@@ -322,21 +322,16 @@ struct MemberAccess {
   friend typename Tag::type member(Tag) { return Member; }
 };
 
-class SeededRRT : public og::RRT {
+// An OMPL planner whose one RNG (its protected rng_) is seeded from the trial seed.
+template <typename Base>
+class Seeded : public Base {
  public:
-  using og::RRT::RRT;
-  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
+  using Base::Base;
+  void seed(std::uint_fast32_t s) { this->rng_.setLocalSeed(s); }
 };
-class SeededRRTConnect : public og::RRTConnect {
- public:
-  using og::RRTConnect::RRTConnect;
-  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
-};
-class SeededRRTstar : public og::RRTstar {
- public:
-  using og::RRTstar::RRTstar;
-  void seed(std::uint_fast32_t s) { rng_.setLocalSeed(s); }
-};
+using SeededRRT = Seeded<og::RRT>;
+using SeededRRTConnect = Seeded<og::RRTConnect>;
+using SeededRRTstar = Seeded<og::RRTstar>;
 class SeededKPIECE1 : public og::KPIECE1 {
  public:
   using og::KPIECE1::KPIECE1;
