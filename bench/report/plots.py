@@ -133,15 +133,20 @@ def metric_figure(data, key, xlabel, title, name, out_dir, made, skipped, log=Fa
             ax.xaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
             ax.xaxis.set_minor_formatter(ticker.NullFormatter())
         ax.set_xlabel(xlabel)
+    figure_legend(fig)
+    caption = ("Dots: the runs; diamond: the median; bar: its 95 % percentile-bootstrap interval."
+               if any_values else "The median only (this folder holds no per-run values).")
+    save(fig, out_dir, name, title, caption, made)
+
+
+def figure_legend(fig):
+    """One legend below the panels, each label once (the panels share their artists' labels)."""
     handles = {}
     for ax in axes_list(fig):
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)
     fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
                ncol=len(handles), frameon=False)
-    caption = ("Dots: the runs; diamond: the median; bar: its 95 % percentile-bootstrap interval."
-               if any_values else "The median only (this folder holds no per-run values).")
-    save(fig, out_dir, name, title, caption, made)
 
 
 def bucket_figure(bucket, out_dir, made, skipped):
@@ -175,12 +180,7 @@ def bucket_figure(bucket, out_dir, made, skipped):
         if i // ncols == nrows - 1 or i + ncols >= len(planners):
             ax.set_xlabel("time [s]")
             ax.xaxis.set_tick_params(labelbottom=True)
-    handles = {}
-    for ax in axes_list(fig):
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            handles.setdefault(lab, h)
-    fig.legend(list(handles.values()), list(handles.keys()), loc="lower center",
-               ncol=len(handles), frameon=False)
+    figure_legend(fig)
     fig.tight_layout(rect=(0, 0.5 / (2.1 * nrows + 0.8), 1, 1))
     save(fig, out_dir, bucket["file"], bucket["title"],
          "One panel per planner: the bucket angle of the planned trajectory (solid) and of the "

@@ -839,35 +839,38 @@ size_t write_failure_page(const fs::path& dir, const Experiment& e, const Regene
   return failed.size();
 }
 
-}  // namespace
-
-int run_report(const std::string& dir_text, std::ostream& out, const ReportOptions& options) {
-  const fs::path dir(dir_text);
-  const std::vector<TrialRecord> records = load_trial_records(dir_text);
+// What a report is built from: the trial folders, else results.db, else summary.json alone.
+struct ReportInputs {
   std::vector<ReportRun> runs;
   std::vector<GroupSummary> summary_groups;
   size_t not_ok = 0;
-  std::string source;
+  std::string source;  ///< the sentence that says which
   bool from_trials = false;
+};
+
+ReportInputs load_report_inputs(const std::string& dir_text) {
+  const fs::path dir(dir_text);
+  const std::vector<TrialRecord> records = load_trial_records(dir_text);
+  ReportInputs in;
   if (!records.empty()) {
     const ResultsSummary summary = write_results(dir_text);
-    summary_groups = summary.groups;
-    not_ok = summary.not_ok;
-    runs = runs_from_trials(records);
-    from_trials = true;
-    source = "Built from the trial folders (`trials/`).";
+    in.summary_groups = summary.groups;
+    in.not_ok = summary.not_ok;
+    in.runs = runs_from_trials(records);
+    in.from_trials = true;
+    in.source = "Built from the trial folders (`trials/`).";
   } else if (fs::is_regular_file(dir / "results.db")) {
-    runs = runs_from_database(dir / "results.db");
+    in.runs = runs_from_database(dir / "results.db");
     if (fs::is_regular_file(dir / "summary.json")) {
-      summary_groups = read_summary_groups((dir / "summary.json").string());
+      in.summary_groups = read_summary_groups((dir / "summary.json").string());
     }
-    for (const GroupSummary& g : summary_groups) not_ok += g.crashed_or_timeout;
-    source =
+    for (const GroupSummary& g : in.summary_groups) in.not_ok += g.crashed_or_timeout;
+    in.source =
         "Built from `results.db`: the per-trial folders (trajectories, failure meshes) are not "
         "in this folder.";
   } else if (fs::is_regular_file(dir / "summary.json")) {
-    summary_groups = read_summary_groups((dir / "summary.json").string());
-    source =
+    in.summary_groups = read_summary_groups((dir / "summary.json").string());
+    in.source =
         "Built from `summary.json` alone: this folder holds no per-run values (no `trials/`, no "
         "`results.db`), so the medians have no intervals, there are no paired comparisons and "
         "no failure lists.";
@@ -877,27 +880,24 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
         ": no finished trials (expected trials/<id>/status.json; run `backhoe-bench experiment` "
         "first), no results.db and no summary.json");
   }
-  if (!from_trials && runs.empty() && summary_groups.empty()) {
+  if (!in.from_trials && in.runs.empty() && in.summary_groups.empty()) {
     throw std::invalid_argument("report " + dir_text + ": results.db holds no runs");
   }
-  const std::vector<Experiment> experiments =
-      runs.empty() ? experiments_from_summary(summary_groups) : experiments_of(runs, options);
-  const bool per_run = !runs.empty();
+  return in;
+}
 
-  json experiment = json::object();
-  if (fs::is_regular_file(dir / "summary.json")) {
-    experiment = read_json_file(dir / "summary.json").value("experiment", json::object());
-  }
+// The title, what the report was built from and how to read it.
+std::string report_header(const fs::path& dir, const json& experiment,
+                          const std::vector<Experiment>& experiments, const ReportInputs& in,
+                          const ReportOptions& options) {
   const std::string name = experiment.value("name", std::string("?"));
   const std::string file = experiment.value("file", std::string("?"));
-  const Regenerate regen{file, "results/local/" + slug(name)};
   size_t total_runs = 0;
   bool executed = false;
   for (const Experiment& e : experiments) {
     executed = executed || e.executed;
     for (const Group& g : e.groups) total_runs += g.runs;
   }
-
   std::string md = fmt::format("# Experiment {}\n\n{}\n\n", md_text(name),
                                md_text(experiment.value("description", std::string())));
   std::string files;
@@ -908,8 +908,8 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
   }
   md += fmt::format(
       "{} runs of `{}` in {} experiment{} ({} crashed, timed out or failed to run). {}{}\n\n",
-      total_runs, file, experiments.size(), experiments.size() == 1 ? "" : "s", not_ok, source,
-      files.empty() ? "" : files + ".");
+      total_runs, file, experiments.size(), experiments.size() == 1 ? "" : "s", in.not_ok,
+      in.source, files.empty() ? "" : files + ".");
   md += fmt::format(
       "**How to read it.** Rates are of all runs of a planner, with 95 % Wilson score intervals "
       "in brackets. Medians are of the runs that got there (planning time and path length of the "
@@ -927,42 +927,51 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
         "spill, executed tilt and cycle time are absent; the planned path's tilt and duration "
         "are shown instead.\n\n";
   }
+  return md;
+}
 
-  // Pages of an earlier report (an experiment no longer in the folder) would linger.
+// One section per experiment: its table, its paired comparisons and its failure page (written
+// beside the report; pages of an earlier report are removed first). Counts the pages.
+std::string experiment_sections(const fs::path& dir, const std::vector<Experiment>& experiments,
+                                const Regenerate& regen, const ReportInputs& in,
+                                size_t* failure_pages) {
   if (fs::is_directory(dir / "failures")) {
     for (const auto& f : fs::directory_iterator(dir / "failures")) {
       const std::string ext = f.path().extension().string();
       if (ext == ".md" || ext == ".html") fs::remove(f.path());
     }
   }
-  md += "## Per experiment\n\n";
-  std::vector<std::pair<std::string, size_t>> failure_pages;
+  std::string md = "## Per experiment\n\n";
+  const bool per_run = !in.runs.empty();
   for (const Experiment& e : experiments) {
     md += fmt::format("### {}\n\n", md_text(e.key)) + group_table(e) + "\n";
-    if (per_run) {
-      const std::vector<Paired> paired = paired_comparisons(e);
-      if (paired.empty()) {
-        md +=
-            "No paired comparison: the experiment has no dmp or dgmp run beside another "
-            "planner on the same seed.\n\n";
-      } else {
-        md += fmt::format(
-                  "Paired on the same seeds ({}: every DMP planner against every other "
-                  "planner; a negative difference means the DMP is faster or shorter):\n\n",
-                  e.executed ? "success is executed ok" : "success is a valid planned path") +
-              paired_table(e, paired) + "\n";
-      }
-      const size_t failed = write_failure_page(dir, e, regen, source);
-      failure_pages.emplace_back(e.key, failed);
+    if (!per_run) continue;
+    const std::vector<Paired> paired = paired_comparisons(e);
+    if (paired.empty()) {
+      md +=
+          "No paired comparison: the experiment has no dmp or dgmp run beside another "
+          "planner on the same seed.\n\n";
+    } else {
       md += fmt::format(
-          "Failures: {} of {} runs, [listed with their failure modes](failures/{}.md)."
-          "\n\n",
-          failed, e.runs.size(), slug(e.key));
+                "Paired on the same seeds ({}: every DMP planner against every other "
+                "planner; a negative difference means the DMP is faster or shorter):\n\n",
+                e.executed ? "success is executed ok" : "success is a valid planned path") +
+            paired_table(e, paired) + "\n";
     }
+    const size_t failed = write_failure_page(dir, e, regen, in.source);
+    ++*failure_pages;
+    md += fmt::format(
+        "Failures: {} of {} runs, [listed with their failure modes](failures/{}.md)."
+        "\n\n",
+        failed, e.runs.size(), slug(e.key));
   }
+  return md;
+}
 
-  const json made = make_plots(dir, plot_data(experiments, from_trials));
-  md += "## Figures\n\n";
+// The figures plots.py made, then the runner's summary tables and any micro benchmarks.
+std::string figures_and_tables(const fs::path& dir, const json& made,
+                               const std::vector<GroupSummary>& summary_groups) {
+  std::string md = "## Figures\n\n";
   for (const json& p : made["plots"]) {
     const std::string title = p["title"].get<std::string>();
     md += fmt::format("### {}\n\n", md_text(title));
@@ -972,7 +981,6 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
   for (const json& s : made.value("skipped", json::array())) {
     md += "- not plotted: " + md_text(s.get<std::string>()) + "\n";
   }
-
   if (!summary_groups.empty()) {
     md +=
         "\n## The runner's summary tables\n\nsolved: every phase planned; path valid: and the "
@@ -985,12 +993,34 @@ int run_report(const std::string& dir_text, std::ostream& out, const ReportOptio
   std::string micro = micro_tables(dir / "micro");
   if (micro.empty()) micro = micro_tables(dir.parent_path() / "micro");
   if (!micro.empty()) md += "\n## Micro benchmarks (Google Benchmark)\n" + micro;
+  return md;
+}
+
+}  // namespace
+
+int run_report(const std::string& dir_text, std::ostream& out, const ReportOptions& options) {
+  const fs::path dir(dir_text);
+  const ReportInputs in = load_report_inputs(dir_text);
+  const std::vector<Experiment> experiments = in.runs.empty()
+                                                  ? experiments_from_summary(in.summary_groups)
+                                                  : experiments_of(in.runs, options);
+  json experiment = json::object();
+  if (fs::is_regular_file(dir / "summary.json")) {
+    experiment = read_json_file(dir / "summary.json").value("experiment", json::object());
+  }
+  const std::string name = experiment.value("name", std::string("?"));
+  const Regenerate regen{experiment.value("file", std::string("?")), "results/local/" + slug(name)};
+
+  size_t failure_pages = 0;
+  std::string md = report_header(dir, experiment, experiments, in, options);
+  md += experiment_sections(dir, experiments, regen, in, &failure_pages);
+  const json made = make_plots(dir, plot_data(experiments, in.from_trials));
+  md += figures_and_tables(dir, made, in.summary_groups);
 
   write_atomically(dir / "report.md", md);
   write_atomically(dir / "report.html", markdown_to_html(md, dir, "backhoe-bench report " + name));
   out << "report: " << (dir / "report.md").string() << " and " << (dir / "report.html").string()
-      << " (" << made["plots"].size() << " figures, " << failure_pages.size()
-      << " failure pages)\n";
+      << " (" << made["plots"].size() << " figures, " << failure_pages << " failure pages)\n";
   return 0;
 }
 
