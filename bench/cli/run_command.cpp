@@ -49,9 +49,10 @@ class RunCommand final : public Command {
     run->add_option("--map-source", map_source_text_,
                     "Map of the map backends: oracle (voxelised scene) or perceived (the sensor "
                     "rig and perception pipeline at the initial pose)");
-    run->add_option("--scan-sweep", o.scan_sweep_deg,
-                    "Perceived maps: swing sweep about the start pose before the task [deg] "
-                    "(0: one frame at the start pose)");
+    run->add_option(
+        "--scan-sweep", o.scan_sweep_deg,
+        "Perceived maps: swing sweep about the start pose before the task [deg] "
+        "(0: one frame at the start pose; the sweep's duration counts in the cycle time)");
     run->add_option("--scan-frames", o.scan_frames, "Frames of the scan sweep fused into the map");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "

@@ -417,6 +417,7 @@ TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Tra
               options.seed);
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
+  if (result.perception) count_scan_in_cycle(result.perception->scan_time_s, &execution);
   spdlog::info("{} ({:.1f} s wall)", execution_summary_line(execution), executed.wall_time_s);
   return execution;
 }
@@ -529,6 +530,8 @@ TrialSummary run_trial(const RunOptions& options) {
 
   const Trajectory joined =
       plan_phases(robot, scene, *planner, sequencer, *world, options, &result);
+  // A scan before the task is part of the cycle the machine works (0 without one).
+  if (result.solved && result.perception) result.cycle_time_s += result.perception->scan_time_s;
   if (!joined.empty()) {
     joined.write_csv((out_dir / "trajectory.csv").string(), joint_column_names());
     result.trajectory_file = "trajectory.csv";

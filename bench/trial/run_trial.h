@@ -74,7 +74,8 @@ struct RunOptions {
   MapSource map_source = MapSource::kOracle;
   /// Perceived maps: a swing sweep of this many degrees about the start pose before the task
   /// (core/perception swing_sweep), `scan_frames` frames fused into the map; 0: one frame at
-  /// the start pose. The sweep's duration is recorded (perception.scan_time_s).
+  /// the start pose. The sweep's duration is recorded (perception.scan_time_s) and counted in
+  /// the planned and the executed cycle time (the machine spends it before the task).
   double scan_sweep_deg = 0.0;
   int scan_frames = 12;
   /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;

@@ -66,6 +66,12 @@ std::vector<ExecutionPhase> execution_phases(const Scene& scene, const std::stri
   return phases;
 }
 
+void count_scan_in_cycle(double scan_time_s, TrialExecution* e) {
+  if (!(scan_time_s > 0.0)) return;
+  e->cycle_time_s += scan_time_s;
+  e->productivity_m3_h = e->delivered_volume_m3 / (e->cycle_time_s / 3600.0);
+}
+
 TrialExecution trial_execution(const ExecutionResult& result, const SimSettings& settings,
                                uint64_t seed) {
   const ExecutionReport& report = result.report;

@@ -27,6 +27,9 @@ std::vector<ExecutionPhase> execution_phases(const Scene& scene, const std::stri
 /// volumes and productivity where core/sim reports them (0 otherwise).
 TrialExecution trial_execution(const ExecutionResult& result, const SimSettings& settings,
                                uint64_t seed);
+/// Counts a scan made before the task (`run --scan-sweep`: the machine swings and looks before
+/// it digs) in the execution's cycle time, and the productivity over that longer cycle.
+void count_scan_in_cycle(double scan_time_s, TrialExecution* execution);
 /// executed.csv (Trajectory::write_csv format) and particles.csv (t,id,x,y,z,state) in `dir`,
 /// each through a temporary file and a rename.
 void write_execution_files(const std::filesystem::path& dir, const ExecutionResult& result);

@@ -11,7 +11,7 @@ target_compile_definitions(bench_experiment_test PRIVATE
 add_dependencies(bench_experiment_test backhoe-bench)
 # The typed trial result: codec round trip, verdict, failure taxonomy (issue 18).
 backhoe_add_test(bench_trial_result_test SOURCES trial_result_test.cpp
-  DEPS backhoe::bench_trial backhoe::sim)
+  DEPS backhoe::bench_trial backhoe::bench_runner backhoe::sim)
 backhoe_add_test(bench_perturbation_test SOURCES perturbation_test.cpp DEPS backhoe::scene)
 # Bad input for every subcommand, as a table (issue 10).
 backhoe_add_test(bench_cli_table_test SOURCES cli_table_test.cpp)

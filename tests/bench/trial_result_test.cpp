@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/trial/report_volume.h"
+#include "bench/trial/trial_execution.h"
 #include "bench/trial/trial_result.h"
 #include "core/sim/execution.h"
 
@@ -302,6 +303,19 @@ TEST(ReportVolume, ReadWhenPresentElseZero) {
   EXPECT_EQ(report_volume::cut(without), 0.0);
   EXPECT_EQ(report_volume::delivered(without), 0.0);
   EXPECT_EQ(report_volume::left(ExecutionReport{}), 0.0);
+}
+
+TEST(TrialExecutionScan, AScanBeforeTheTaskCountsInTheCycleAndItsProductivity) {
+  TrialExecution e;
+  e.cycle_time_s = 30.0;
+  e.delivered_volume_m3 = 0.5;
+  e.productivity_m3_h = 60.0;
+  count_scan_in_cycle(0.0, &e);  // no scan: unchanged
+  EXPECT_EQ(e.cycle_time_s, 30.0);
+  EXPECT_EQ(e.productivity_m3_h, 60.0);
+  count_scan_in_cycle(15.0, &e);
+  EXPECT_DOUBLE_EQ(e.cycle_time_s, 45.0);
+  EXPECT_DOUBLE_EQ(e.productivity_m3_h, 0.5 / (45.0 / 3600.0));  // 40 m^3/h
 }
 
 }  // namespace
