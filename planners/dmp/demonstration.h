@@ -14,6 +14,7 @@
 #include "core/collision/collision_world.h"
 #include "core/control/trajectory.h"
 #include "core/robot/backhoe.h"
+#include "core/robot/task_coordinates.h"
 #include "core/scene/scene.h"
 
 namespace backhoe {
@@ -48,12 +49,8 @@ void write_joint_log(const std::string& path, const Demonstration& demo);
 /// Every *.csv file of `dir`, sorted by name. Throws DemonstrationError for an unreadable folder.
 std::vector<Demonstration> load_demonstrations(const std::string& dir);
 
-/// Task coordinates of the DMP: "cartesian" (x, y, z, psi) or "cylindrical" about the swing axis
-/// (r, theta, z, psi), in the robot base frame [m, rad].
-Eigen::Vector4d to_task_coordinates(const Backhoe& robot, const std::string& space,
-                                    const TaskPose& pose);
-TaskPose from_task_coordinates(const Backhoe& robot, const std::string& space,
-                               const Eigen::Vector4d& y);
+/// Task coordinates of the DMP: to_task_coordinates / from_task_coordinates
+/// (core/robot/task_coordinates.h), "cartesian" or "cylindrical".
 /// Names and units of the coordinates of `space`.
 std::vector<std::string> task_coordinate_names(const std::string& space);
 std::vector<std::string> task_coordinate_units(const std::string& space);

@@ -7,6 +7,8 @@
 #include <optional>
 #include <sstream>
 
+#include "core/robot/task_coordinates.h"
+
 namespace backhoe {
 namespace {
 
@@ -21,22 +23,11 @@ struct Waypoint {
 
 Eigen::Vector4d to_space(const std::string& space, const Backhoe& robot, const TaskPose& pose,
                          const Eigen::Vector4d& q) {
-  if (space == "joint") return q;
-  if (space == "cartesian") return Eigen::Vector4d(pose.p.x(), pose.p.y(), pose.p.z(), pose.psi);
-  const Eigen::Vector3d d = pose.p - robot.swing_axis_point();
-  return Eigen::Vector4d(std::hypot(d.x(), d.y()), std::atan2(d.y(), d.x()), pose.p.z(), pose.psi);
+  return space == "joint" ? q : to_task_coordinates(robot, space, pose);
 }
 
 TaskPose from_space(const std::string& space, const Backhoe& robot, const Eigen::Vector4d& y) {
-  TaskPose pose;
-  if (space == "cartesian") {
-    pose.p = y.head<3>();
-  } else {
-    const Eigen::Vector3d& c = robot.swing_axis_point();
-    pose.p = Eigen::Vector3d(c.x() + y(0) * std::cos(y(1)), c.y() + y(0) * std::sin(y(1)), y(2));
-  }
-  pose.psi = y(3);
-  return pose;
+  return from_task_coordinates(robot, space, y);
 }
 
 std::string describe(double t, const Eigen::Vector4d& q) {
