@@ -62,8 +62,9 @@ void repeat_perturbation(const TrialResult& trial, const std::string& scene_file
   const PerturbationSample sample = perturb_scene(
       scene, perturbation_from_json(trial.perturbation_spec, "perturbation_spec"), trial.seed);
   for (const auto& [name, value] : sample) {
+    const std::string& key = name;  // C++17 lambdas cannot capture a structured binding
     const auto it = std::find_if(trial.perturbation.begin(), trial.perturbation.end(),
-                                 [&](const auto& p) { return p.first == name; });
+                                 [&](const auto& p) { return p.first == key; });
     if (it == trial.perturbation.end() || it->second != value) {
       throw std::invalid_argument("perturbation '" + name + "' repeats as " +
                                   std::to_string(value) + ", not as recorded (scene " + scene_file +

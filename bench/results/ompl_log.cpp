@@ -145,8 +145,9 @@ std::vector<OmplLogExperiment> group_ompl_experiments(const std::vector<TrialRec
     // the first run's alone.
     if (r.result) {
       for (const auto& [k, v] : r.result->planner_params) {
+        const std::string& name = k;  // C++17 lambdas cannot capture a structured binding
         auto c = std::find_if(p->common.begin() + 1, p->common.end(),
-                              [&](const auto& x) { return x.first == k; });
+                              [&](const auto& x) { return x.first == name; });
         if (c == p->common.end()) {
           p->common.emplace_back(k, v);
           continue;
