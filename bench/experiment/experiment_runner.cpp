@@ -73,6 +73,10 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
   if (uses_map(t.collision.backend)) {
     args.insert(args.end(), {"--map-resolution", number_text(t.collision.map_resolution_m),
                              "--map-source", to_text(t.collision.map_source)});
+    if (t.collision.scan_sweep_deg > 0.0) {
+      args.insert(args.end(), {"--scan-sweep", number_text(t.collision.scan_sweep_deg),
+                               "--scan-frames", std::to_string(t.collision.scan_frames)});
+    }
   }
   if (!spec.task.empty()) args.insert(args.end(), {"--task", spec.task});
   for (const auto& [k, v] : t.planner.params) args.insert(args.end(), {"--param", k + "=" + v});
@@ -291,6 +295,8 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
        {"backend", to_text(t.collision.backend)},
        {"map_source", to_text(t.collision.map_source)},
        {"map_resolution_m", t.collision.map_resolution_m},
+       {"scan_sweep_deg", t.collision.scan_sweep_deg},
+       {"scan_frames", t.collision.scan_frames},
        {"hydraulics", t.hydraulics},
        {"dig", t.soil ? "soil" : "filled"},
        {"execute", spec.execute},

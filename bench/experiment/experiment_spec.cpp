@@ -105,7 +105,10 @@ std::string number_text(double v) {
 
 std::string CollisionSetting::label() const {
   if (!uses_map(backend)) return to_text(backend);
-  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m);
+  const std::string scan = scan_sweep_deg > 0.0 ? "-scan" + number_text(scan_sweep_deg) + "x" +
+                                                      std::to_string(scan_frames)
+                                                : "";
+  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan;
 }
 
 double ExperimentSpec::resolved_wall_s() const {
@@ -191,13 +194,38 @@ void read_planners(const std::string& path, const YAML::Node& root, ExperimentSp
   }
 }
 
+// A collision setting's `scan: {sweep_deg: D, frames: N}`: only for a perceived map (the exact
+// scene and the oracle map see everything without one).
+void read_scan(const std::string& path, const YAML::Node& n, CollisionSetting* setting) {
+  if (!n.IsMap()) fail(path, n, "scan: expected {sweep_deg: DEG, frames: N}");
+  check_keys(path, n, {"sweep_deg", "frames"}, "scan");
+  if (setting->map_source != MapSource::kPerceived) {
+    fail(path, n,
+         "scan: a scan before the task needs map: perceived (with backend octree or fast)");
+  }
+  if (!n["sweep_deg"]) fail(path, n, "scan: sweep_deg missing (the swing sweep in degrees)");
+  setting->scan_sweep_deg = as<double>(path, n["sweep_deg"], "sweep_deg", "degrees");
+  if (!(setting->scan_sweep_deg > 0.0) || !(setting->scan_sweep_deg <= 360.0)) {
+    fail(path, n["sweep_deg"],
+         "scan: sweep_deg " + number_text(setting->scan_sweep_deg) +
+             ", expected more than 0 and at most 360 degrees (leave scan out for one frame)");
+  }
+  if (n["frames"]) {
+    setting->scan_frames = as<int>(path, n["frames"], "frames", "a whole number");
+    if (setting->scan_frames < 2 || setting->scan_frames > 1000) {
+      fail(path, n["frames"],
+           "scan: frames " + std::to_string(setting->scan_frames) + ", expected 2 to 1000");
+    }
+  }
+}
+
 void read_collision(const std::string& path, const YAML::Node& root, ExperimentSpec* out) {
   ExperimentSpec& spec = *out;
   if (root["collision"]) {
     const YAML::Node c = root["collision"];
     if (!c.IsSequence() || c.size() == 0) fail(path, c, "collision: expected a list");
     for (const auto& e : c) {
-      check_keys(path, e, {"backend", "map", "resolution"}, "collision");
+      check_keys(path, e, {"backend", "map", "resolution", "scan"}, "collision");
       CollisionSetting setting;
       const std::string backend =
           e["backend"] ? as<std::string>(path, e["backend"], "backend", "text") : "exact";
@@ -229,6 +257,7 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
                  " m, expected a voxel size in metres from " + number_text(kMinMapResolutionM) +
                  " to " + number_text(kMaxMapResolutionM));
       }
+      if (e["scan"]) read_scan(path, e["scan"], &setting);
       if (!uses_map(setting.backend)) setting = CollisionSetting{};  // map settings unused
       for (const CollisionSetting& other : spec.collision) {
         if (other.label() == setting.label()) {
@@ -511,6 +540,9 @@ json experiment_identity(const ExperimentSpec& spec) {
                                              : json{{"backend", to_text(c.backend)},
                                                     {"map", to_text(c.map_source)},
                                                     {"resolution_m", c.map_resolution_m}});
+    if (c.scan_sweep_deg > 0.0) {
+      collision.back()["scan"] = {{"sweep_deg", c.scan_sweep_deg}, {"frames", c.scan_frames}};
+    }
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.
   json seeds;

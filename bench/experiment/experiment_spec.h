@@ -36,7 +36,13 @@ struct CollisionSetting {
   CollisionBackend backend = CollisionBackend::kExact;
   MapSource map_source = MapSource::kOracle;
   double map_resolution_m = 0.1;
-  /// "exact", "octree-perceived-0.1", ...: used in trial ids and OMPL experiment names.
+  /// A perceived map's scan before the task (`run --scan-sweep` / `--scan-frames`): a swing
+  /// sweep of this many degrees, `scan_frames` frames fused into the map, its duration counted
+  /// in the cycle; 0: one frame at the start pose.
+  double scan_sweep_deg = 0.0;
+  int scan_frames = 12;
+  /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12", ...: used in trial ids
+  /// and OMPL experiment names.
   std::string label() const;
 };
 

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "bench/experiment/eta.h"
 #include "bench/experiment/experiment_spec.h"
 
@@ -82,6 +84,47 @@ TEST_F(ExperimentBudget, FastExactIsABackendOnTheOracleMapOnly) {
   } catch (const std::invalid_argument& e) {
     EXPECT_THAT(e.what(), HasSubstr("backend fast-exact: map 'perceived', expected oracle"));
   }
+}
+
+TEST_F(ExperimentBudget, AScanBeforeTheTaskIsACollisionSettingOfAPerceivedMap) {
+  const ExperimentSpec spec = load(
+      "collision: [{backend: octree, map: perceived, resolution: 0.1},\n"
+      "            {backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180}},\n"
+      "            {backend: octree, map: perceived, resolution: 0.1,\n"
+      "             scan: {sweep_deg: 90, frames: 4}}]");
+  ASSERT_EQ(spec.collision.size(), 3u);
+  EXPECT_EQ(spec.collision[0].label(), "octree-perceived-0.1");  // one frame: the old label
+  EXPECT_EQ(spec.collision[1].label(), "octree-perceived-0.1-scan180x12");
+  EXPECT_EQ(spec.collision[2].label(), "octree-perceived-0.1-scan90x4");
+  EXPECT_DOUBLE_EQ(spec.collision[2].scan_sweep_deg, 90.0);
+  EXPECT_EQ(spec.collision[2].scan_frames, 4);
+  // Three settings, three experiments: the scan is an axis of the collision list.
+  const std::vector<TrialSpec> trials = expand_trials(spec);
+  ASSERT_EQ(trials.size(), 3u);
+  EXPECT_EQ(trials[1].experiment_key, "truck_loading/octree-perceived-0.1-scan180x12/ideal");
+  // The identity names the scan only where there is one (older experiments keep theirs).
+  const nlohmann::json identity = experiment_identity(spec);
+  EXPECT_FALSE(identity["collision"][0].contains("scan"));
+  EXPECT_EQ(identity["collision"][1]["scan"]["sweep_deg"], 180.0);
+  const auto message = [&](const std::string& line) {
+    try {
+      load(line);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("collision: [{backend: octree, map: oracle, scan: {sweep_deg: 90}}]"),
+              HasSubstr("scan: a scan before the task needs map: perceived"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, scan: {sweep_deg: 400}}]"),
+              HasSubstr("sweep_deg 400, expected more than 0 and at most 360"));
+  EXPECT_THAT(
+      message("collision: [{backend: octree, map: perceived, scan: {sweep_deg: 90, frames: 1}}]"),
+      HasSubstr("scan: frames 1, expected 2 to 1000"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, scan: {frames: 3}}]"),
+              HasSubstr("scan: sweep_deg missing"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, scan: {sweep: 3}}]"),
+              HasSubstr("sweep"));
 }
 
 // A run of paper.yaml's shape (3 scenes x 12 planners x 20 seeds) whose planners differ 60-fold
