@@ -6,6 +6,9 @@
 #include <cmath>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "planners/dmp/dmp.h"
 
@@ -111,6 +114,100 @@ TEST(DmpPrimitive, AMovedGoalIsReachedWithin1Millimetre) {
   std::cout << "shape similarity (worst velocity correlation) for the moved goal: " << worst
             << "\n";
   EXPECT_GT(worst, 0.8);
+}
+
+// An independent rollout of the learned skill, written from the equations of Pastor et al. 2009
+// in the form movement_primitives uses (physical time, scaled velocity z = tau dy/dt):
+//   tau dz/dt = K (g - y) - D z - K (g - y0) s + K f(s),  tau dy/dt = z,  s = exp(-alpha t / tau),
+//   f(s) = s sum_i psi_i(s) w_i / sum_i psi_i(s),  psi_i(s) = exp(-h_i (s - c_i)^2),
+// integrated either by semi-implicit Euler (the scheme of DmpIntegrator, so the two agree to
+// rounding) or by classical Runge-Kutta 4 (another scheme: agreement within the Euler error).
+struct ReferenceDmp {
+  const DmpSkill& skill;
+  Eigen::Vector4d y0, g;
+  double tau;
+  Eigen::Vector4d forcing(double t) const {
+    const double s = std::exp(-skill.canonical.alpha * t / tau);
+    Eigen::Vector4d num = Eigen::Vector4d::Zero();
+    double den = 0.0;
+    for (Eigen::Index i = 0; i < skill.model.centers.size(); ++i) {
+      const double psi = std::exp(-skill.model.widths(i) * (s - skill.model.centers(i)) *
+                                  (s - skill.model.centers(i)));
+      num += psi * skill.model.weights.row(i).transpose().head<4>();
+      den += psi;
+    }
+    return den > 1e-300 ? Eigen::Vector4d(s * num / den) : Eigen::Vector4d::Zero();
+  }
+  // d/dt of (y, z).
+  std::pair<Eigen::Vector4d, Eigen::Vector4d> derivative(double t, const Eigen::Vector4d& y,
+                                                         const Eigen::Vector4d& z) const {
+    const double K = skill.stiffness, D = skill.damping;
+    const double s = std::exp(-skill.canonical.alpha * t / tau);
+    const Eigen::Vector4d zd = (K * (g - y) - D * z - K * (g - y0) * s + K * forcing(t)) / tau;
+    return {z / tau, zd};
+  }
+  std::vector<Eigen::Vector4d> euler(double dt, int steps) const {
+    std::vector<Eigen::Vector4d> out{y0};
+    Eigen::Vector4d y = y0, z = Eigen::Vector4d::Zero();
+    for (int k = 0; k < steps; ++k) {
+      z += dt * derivative(k * dt, y, z).second;
+      y += dt / tau * z;
+      out.push_back(y);
+    }
+    return out;
+  }
+  std::vector<Eigen::Vector4d> rk4(double dt, int steps) const {
+    std::vector<Eigen::Vector4d> out{y0};
+    Eigen::Vector4d y = y0, z = Eigen::Vector4d::Zero();
+    for (int k = 0; k < steps; ++k) {
+      const double t = k * dt;
+      const auto [a1, b1] = derivative(t, y, z);
+      const auto [a2, b2] = derivative(t + dt / 2, y + dt / 2 * a1, z + dt / 2 * b1);
+      const auto [a3, b3] = derivative(t + dt / 2, y + dt / 2 * a2, z + dt / 2 * b2);
+      const auto [a4, b4] = derivative(t + dt, y + dt * a3, z + dt * b3);
+      y += dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4);
+      z += dt / 6 * (b1 + 2 * b2 + 2 * b3 + b4);
+      out.push_back(y);
+    }
+    return out;
+  }
+};
+
+TEST(DmpPrimitive, RolloutsMatchAnIndependentPastor2009Implementation) {
+  const Trajectory d = demo(kX0, kG, kBump);
+  for (const char* regression : {"lwr", "least_squares"}) {
+    const DmpSkill skill = learn(d, 40, regression);
+    // The demonstrated start and goal, then a moved start and goal with another duration.
+    const std::vector<std::tuple<Eigen::Vector4d, Eigen::Vector4d, double>> cases = {
+        {kX0, kG, d.duration()},
+        {kX0 + Eigen::Vector4d(0.2, 0.1, 0, 0), kG + Eigen::Vector4d(0.5, -0.3, 0.4, 0.2), 6.5}};
+    for (const auto& [x0, g, tau] : cases) {
+      const double dt = 1e-3;
+      const int steps = static_cast<int>(std::round(1.5 * tau / dt));
+      const ReferenceDmp ref{skill, x0, g, tau};
+      DmpIntegrator ours(skill, x0, g, tau);
+      const std::vector<Eigen::Vector4d> euler = ref.euler(dt, steps);
+      double same_scheme = 0.0;
+      for (int k = 0; k < steps; ++k) {
+        ours.step(dt);
+        same_scheme = std::max(same_scheme, (ours.x() - euler[k + 1]).cwiseAbs().maxCoeff());
+      }
+      EXPECT_LT(same_scheme, 1e-10) << regression << ", tau " << tau;
+      // Another integrator of the same equations: both converge to one solution.
+      const double fine = 1e-4;
+      const int fine_steps = static_cast<int>(std::round(1.5 * tau / fine));
+      const std::vector<Eigen::Vector4d> rk = ref.rk4(fine, fine_steps);
+      DmpIntegrator fine_ours(skill, x0, g, tau);
+      double other_scheme = 0.0;
+      for (int k = 0; k < fine_steps; ++k) {
+        fine_ours.step(fine);
+        other_scheme = std::max(other_scheme, (fine_ours.x() - rk[k + 1]).cwiseAbs().maxCoeff());
+      }
+      std::cout << regression << ", tau " << tau << " s: against the reference's Euler "
+                << same_scheme << ", against its RK4 " << other_scheme << "\n";
+      EXPECT_LT(other_scheme, 5e-4) << regression << ", tau " << tau;
+    }
+  }
 }
 
 TEST(DmpPrimitive, DoublingTauDoublesTheDuration) {
