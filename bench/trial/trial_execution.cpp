@@ -66,10 +66,19 @@ std::vector<ExecutionPhase> execution_phases(const Scene& scene, const std::stri
   return phases;
 }
 
+namespace {
+
+// Delivered volume per hour of cycle [m^3/h]; 0 without a cycle.
+double productivity_m3_h(double delivered_m3, double cycle_s) {
+  return cycle_s > 0.0 ? delivered_m3 / (cycle_s / 3600.0) : 0.0;
+}
+
+}  // namespace
+
 void count_scan_in_cycle(double scan_time_s, TrialExecution* e) {
   if (!(scan_time_s > 0.0)) return;
   e->cycle_time_s += scan_time_s;
-  e->productivity_m3_h = e->delivered_volume_m3 / (e->cycle_time_s / 3600.0);
+  e->productivity_m3_h = productivity_m3_h(e->delivered_volume_m3, e->cycle_time_s);
 }
 
 TrialExecution trial_execution(const ExecutionResult& result, const SimSettings& settings,
@@ -84,8 +93,7 @@ TrialExecution trial_execution(const ExecutionResult& result, const SimSettings&
   e.spilled_volume_m3 = report_volume::spilled(report);
   e.delivered_volume_m3 = report_volume::delivered(report);
   e.left_volume_m3 = report_volume::left(report);
-  e.productivity_m3_h =
-      report.cycle_time_s > 0.0 ? e.delivered_volume_m3 / (report.cycle_time_s / 3600.0) : 0.0;
+  e.productivity_m3_h = productivity_m3_h(e.delivered_volume_m3, report.cycle_time_s);
   e.max_tilt_violation_rad = report.max_tilt_violation_rad;
   e.tilt_violation_integral_rad_s = report.tilt_violation_integral_rad_s;
   e.tracking_rms_rad = report.tracking_rms_rad;
