@@ -600,6 +600,8 @@ FusedCloud voxel_grid(const FusedCloud& cloud, double leaf_m) {
     reduced.sensor = c.sensor;
     reduced.origin_W = c.origin_W;
     reduced.max_range_m = c.max_range_m;
+    reduced.range_sigma_m = c.range_sigma_m;
+    reduced.range_sigma_per_m2 = c.range_sigma_per_m2;
     pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
     in->reserve(c.points_W.size());
     for (const Eigen::Vector3f& p : c.points_W) {
@@ -682,8 +684,86 @@ bool SelfFilter::on_robot(const Eigen::Vector3f& p_W) const {
   return false;
 }
 
-size_t SelfFilter::apply(FusedCloud& cloud) const {
-  size_t removed = 0;
+namespace {
+
+// Clips the parameter interval [*t0, *t1] of the line o + t d to the slab lo <= o_i + t d_i <= hi
+// of one axis; false when nothing is left.
+bool clip_slab(float o, float d, float lo, float hi, float* t0, float* t1) {
+  if (std::abs(d) < 1e-12f) return o >= lo && o <= hi;
+  float a = (lo - o) / d, b = (hi - o) / d;
+  if (a > b) std::swap(a, b);
+  *t0 = std::max(*t0, a);
+  *t1 = std::min(*t1, b);
+  return *t0 <= *t1;
+}
+
+// Clips [*t0, *t1] to the points of o + t d within `r` of the origin, in the coordinates `axes`
+// (the xy plane for a cylinder's radial part, all three for a sphere).
+bool clip_ball(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float r, int axes, float* t0,
+               float* t1) {
+  const Eigen::Vector3f oo = axes == 2 ? Eigen::Vector3f(o.x(), o.y(), 0.0f) : o;
+  const Eigen::Vector3f dd = axes == 2 ? Eigen::Vector3f(d.x(), d.y(), 0.0f) : d;
+  const float a = dd.squaredNorm(), b = oo.dot(dd), c = oo.squaredNorm() - r * r;
+  if (a < 1e-12f) return c <= 0.0f;
+  const float disc = b * b - a * c;
+  if (disc < 0.0f) return false;
+  const float s = std::sqrt(disc);
+  *t0 = std::max(*t0, (-b - s) / a);
+  *t1 = std::min(*t1, (-b + s) / a);
+  return *t0 <= *t1;
+}
+
+}  // namespace
+
+bool SelfFilter::seen_through_robot(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& p_W,
+                                    float inflate_m, float* entry) const {
+  // The point itself is excluded (the contains test has it): the segment ends just before it.
+  constexpr float kEnd = 0.999f;
+  // The shapes as the shadow test inflates them: by inflate_m, not by the contains padding.
+  const float grow = inflate_m - static_cast<float>(padding_m_);
+  const Eigen::Vector3f d_W = p_W - origin_W;
+  const float len2 = d_W.squaredNorm();
+  float first = std::numeric_limits<float>::infinity();
+  for (const Posed& s : shapes_) {
+    // Quick reject: the segment stays farther than the bounding sphere from the centre.
+    const float bound = s.bound_radius + std::max(grow, 0.0f);
+    const float t =
+        len2 > 0.0f ? std::clamp((s.center_W - origin_W).dot(d_W) / len2, 0.0f, 1.0f) : 0.0f;
+    if ((origin_W + t * d_W - s.center_W).squaredNorm() > bound * bound) continue;
+    const Eigen::Vector3f o = s.X_SW * origin_W;
+    const Eigen::Vector3f d = s.X_SW.linear() * d_W;
+    // The whole line is clipped; a shape the sensor sits in (t0 <= 0: a camera in the cab's
+    // box) hides nothing.
+    float t0 = -std::numeric_limits<float>::infinity(), t1 = kEnd;
+    bool hit = false;
+    switch (s.type) {
+      case LinkShape::Type::kBox: {
+        const Eigen::Vector3f e = s.extent + Eigen::Vector3f::Constant(grow);
+        hit = clip_slab(o.x(), d.x(), -e.x(), e.x(), &t0, &t1) &&
+              clip_slab(o.y(), d.y(), -e.y(), e.y(), &t0, &t1) &&
+              clip_slab(o.z(), d.z(), -e.z(), e.z(), &t0, &t1);
+        break;
+      }
+      case LinkShape::Type::kCylinder:
+        hit = clip_slab(o.z(), d.z(), -(s.extent.y() + grow), s.extent.y() + grow, &t0, &t1) &&
+              clip_ball(o, d, s.extent.x() + grow, 2, &t0, &t1);
+        break;
+      case LinkShape::Type::kSphere:
+        hit = clip_ball(o, d, s.extent.x() + grow, 3, &t0, &t1);
+        break;
+    }
+    if (hit && t0 > 0.0f) {
+      if (!entry) return true;
+      first = std::min(first, t0);
+    }
+  }
+  if (first == std::numeric_limits<float>::infinity()) return false;
+  *entry = first;
+  return true;
+}
+
+size_t SelfFilter::apply(FusedCloud& cloud, size_t* shadowed) const {
+  size_t removed = 0, behind = 0;
   for (SensorCloud& c : cloud) {
     const size_t before = c.points_W.size();
     auto robot_begin =
@@ -691,8 +771,35 @@ size_t SelfFilter::apply(FusedCloud& cloud) const {
                               [this](const Eigen::Vector3f& p) { return !on_robot(p); });
     c.free_ends_W.insert(c.free_ends_W.end(), robot_begin, c.points_W.end());
     c.points_W.erase(robot_begin, c.points_W.end());
+    // Then the points the sensor may have seen through the arm, or that may be the arm itself
+    // within the sensor's error (dropped: their rays end at the arm, so they clear nothing).
+    const Eigen::Vector3f origin = c.origin_W.cast<float>();
+    std::vector<Eigen::Vector3f> entries;  // where the rays of the dropped points meet the arm
+    const auto shadow_begin =
+        std::stable_partition(c.points_W.begin(), c.points_W.end(), [&](const Eigen::Vector3f& p) {
+          const float r = (p - origin).norm();
+          if (!(r > 0.0f)) return true;
+          // Behind the arm inflated by the padding, as the contains test: a silhouette's errors
+          // are not confined to the sensor's blur (a block-matching window straddling the arm
+          // and the far background matches either; a laser's edge returns mix both), and these
+          // points were the voxels hanging in the air that the dig's stick then touched (issue
+          // 20). The ray is extended by 3 range sigma: the point may be the arm's surface,
+          // measured nearer.
+          const float along =
+              3.0f * static_cast<float>(c.range_sigma_m + r * r * c.range_sigma_per_m2);
+          const Eigen::Vector3f end = p + (along / r) * (p - origin);
+          float t = 0.0f;
+          if (!seen_through_robot(origin, end, static_cast<float>(padding_m_), &t)) return true;
+          entries.push_back(origin + std::min(t, 1.0f) * (end - origin));
+          return false;
+        });
+    // The sensor did see the free space in front of the arm: those rays clear up to it.
+    c.free_ends_W.insert(c.free_ends_W.end(), entries.begin(), entries.end());
+    behind += static_cast<size_t>(c.points_W.end() - shadow_begin);
+    c.points_W.erase(shadow_begin, c.points_W.end());
     removed += before - c.points_W.size();
   }
+  if (shadowed) *shadowed = behind;
   return removed;
 }
 
@@ -863,7 +970,7 @@ FrameResult PerceptionPipeline::process(const SensorFrame& frame) {
   result.times.voxel_s = seconds_since(t);
   t = Clock::now();
   self_filter_.set_state(frame.q);
-  result.self_removed = self_filter_.apply(result.filtered);
+  result.self_removed = self_filter_.apply(result.filtered, &result.self_shadowed);
   result.times.self_s = seconds_since(t);
   t = Clock::now();
   result.inserted = map_.insert(result.filtered);

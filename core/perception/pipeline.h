@@ -120,17 +120,34 @@ class PerceptionMap {
 /// Throws std::invalid_argument for a leaf that is not positive and finite.
 FusedCloud voxel_grid(const FusedCloud& cloud, double leaf_m);
 
-/// Removes points inside the robot's collision shapes inflated by `padding_m` at joint state q.
+/// Removes the robot from the clouds at joint state q, with its collision shapes inflated by
+/// `padding_m`, by the two tests of robot_body_filter (ROS): the contains test (the point lies on
+/// the inflated robot) and the shadow test (the point is seen through the inflated robot: the
+/// segment from the sensor to it crosses a shape first). A real sensor cannot see through the
+/// arm, so a point behind it is an artifact of its silhouette: block matching's mixed
+/// disparities at the bucket's edge, a laser's veiling return. Left in, such points become
+/// phantom voxels hanging in the air where the arm stood during the scan.
 class SelfFilter {
  public:
   /// Throws std::invalid_argument for a negative or non-finite padding.
   SelfFilter(const Backhoe& robot, const Eigen::Isometry3d& X_WB, double padding_m);
   /// True when p_W lies within padding of any shape at q (shapes posed by set_state).
   bool on_robot(const Eigen::Vector3f& p_W) const;
+  /// True when the segment from origin_W to p_W (p_W excluded) enters a shape inflated by
+  /// `inflate_m` (not by the padding: what hides a point is the arm itself, blurred by the
+  /// sensor). A shape the origin lies in hides nothing.
+  /// `entry`, when given, gets where the segment first enters a shape (0..1 along it).
+  bool seen_through_robot(const Eigen::Vector3f& origin_W, const Eigen::Vector3f& p_W,
+                          float inflate_m = 0.0f, float* entry = nullptr) const;
   void set_state(const Eigen::Vector4d& q);
   /// Filters in place: the points on the robot move from points_W to free_ends_W (their rays
-  /// still clear the space in front of the arm, as MoveIt's self filter does); returns how many.
-  size_t apply(FusedCloud& cloud) const;
+  /// still clear the space in front of the arm, as MoveIt's self filter does). Dropped: the
+  /// points seen through the arm inflated by the padding, the ray extended by 3 range sigma (the
+  /// point may be the arm's surface measured nearer; SensorCloud::range_sigma_m); their rays
+  /// clear only up to the arm (the point where they enter it goes to free_ends_W).
+  /// Returns how many points left points_W; `shadowed`, when given, gets how many of them were
+  /// dropped.
+  size_t apply(FusedCloud& cloud, size_t* shadowed = nullptr) const;
 
  private:
   struct Posed {
@@ -191,6 +208,7 @@ struct FrameResult {
   FusedCloud raw;       ///< laser points after the shadow filter plus the stereo points, in W
   FusedCloud filtered;  ///< after the voxel grid and the self filter: what went into the map
   size_t shadow_removed = 0, self_removed = 0;
+  size_t self_shadowed = 0;  ///< of self_removed: points seen through the robot (dropped)
   InsertStats inserted;
   StageTimes times;
   std::vector<SensorReport> sensors;

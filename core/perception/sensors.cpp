@@ -290,6 +290,7 @@ SensorCloud laser_to_cloud(const LaserScan& scan) {
   cloud.sensor = scan.spec.name;
   cloud.origin_W = scan.X_WS.translation();
   cloud.max_range_m = scan.spec.max_range_m;
+  cloud.range_sigma_m = scan.spec.range_noise_std_m;
   for (int b = 0; b < scan.spec.beams; ++b) {
     for (int s = 0; s < scan.spec.steps; ++s) {
       const float r = scan.at(b, s);
@@ -380,6 +381,7 @@ SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec
   cloud.sensor = spec.name;
   cloud.origin_W = X_WS.translation();
   cloud.max_range_m = spec.max_range_m;
+  cloud.range_sigma_per_m2 = kStereoDisparitySigmaPx / (spec.focal_px * spec.baseline_m);
   const double cx = 0.5 * (spec.width_px - 1), cy = 0.5 * (spec.height_px - 1);
   const double fb = spec.focal_px * spec.baseline_m;
   const Eigen::Matrix3f R = X_WS.linear().cast<float>();

@@ -32,6 +32,11 @@ struct SensorCloud {
   std::string sensor;
   Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
   double max_range_m = -1.0;  ///< the sensor's range, for the map's ray casting (-1: unlimited)
+  /// The range's standard deviation at range r, range_sigma_m + r^2 * range_sigma_per_m2
+  /// (laser: its range noise; stereo: r^2 sigma_d / (f b)): the self filter's shadow test
+  /// looks that much past a point (it may be the arm's surface, measured nearer).
+  double range_sigma_m = 0.0;
+  double range_sigma_per_m2 = 0.0;
   std::vector<Eigen::Vector3f> points_W;
   /// Points the self filter found on the robot: their rays still clear free space up to them
   /// (the sensor saw through that space to the arm), but they mark nothing occupied.
@@ -135,6 +140,10 @@ struct DisparityImage {
 DisparityImage match_stereo(const StereoPair& pair);
 /// Threads of OpenCV's pool for block matching (cv::setNumThreads); 1 for one-core timing.
 void set_stereo_threads(int threads);
+/// Standard deviation of a block matcher's disparity on textured surfaces [px]: sub-pixel
+/// refinement of block matching is good to about a quarter pixel (Konolige 1997; Scharstein and
+/// Szeliski's benchmark). It sets a stereo cloud's range sigma, r^2 * sigma_d / (f b).
+inline constexpr double kStereoDisparitySigmaPx = 0.25;
 /// Reprojects valid disparities to W (z = f * baseline / d), keeping depths up to max_range;
 /// every `pixel_step`-th pixel of every `pixel_step`-th row (>= 1). Throws std::invalid_argument
 /// for a step below 1.

@@ -53,6 +53,7 @@ TEST(SelfFilter, RemovesEveryPointSampledOnTheRobotSurface) {
       const size_t n = cloud.points_W.size();
       ASSERT_GT(n, 100u);
       cloud.points_W.push_back(Eigen::Vector3f(30.0f, 30.0f, 0.0f));  // far from the robot
+      cloud.origin_W = Eigen::Vector3d(30.0, 30.0, 10.0);             // right above it
       FusedCloud fused{cloud};
       filter.set_state(q);
       EXPECT_EQ(filter.apply(fused), n) << "padding " << padding << " q " << q.transpose();
@@ -61,6 +62,81 @@ TEST(SelfFilter, RemovesEveryPointSampledOnTheRobotSurface) {
   }
   EXPECT_THAT([&] { SelfFilter(robot(), X_WB, -0.1); },
               testing::ThrowsMessage<std::invalid_argument>(HasSubstr("padding = -0.1")));
+}
+
+// The shadow test (robot_body_filter's): a point the sensor can only have seen through the arm
+// is dropped, and so is a point within the sensor's own error of the arm; a point beside the
+// arm, or beyond a shape the sensor sits inside, is kept.
+TEST(SelfFilter, DropsPointsSeenThroughTheArmOrWithinTheSensorsErrorOfIt) {
+  const Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  const Eigen::Vector4d q = Eigen::Vector4d(0.0, 0.5, 1.5, 0.5);  // the arm in the x-z plane
+  SelfFilter filter(robot(), X_WB, 0.2);
+  filter.set_state(q);
+  Eigen::Vector3f centre = Eigen::Vector3f::Zero();  // of the bucket's first shape
+  for (const LinkShape& shape : robot().collision_shapes()) {
+    if (shape.link != LinkId::kBucket) continue;
+    centre = (robot().forward_kinematics(q)[static_cast<size_t>(LinkId::kBucket)] * shape.X_LS)
+                 .translation()
+                 .cast<float>();
+    break;
+  }
+  // A sensor 10 m to the side of the bucket, looking at it across the arm's plane.
+  const Eigen::Vector3f u = Eigen::Vector3f::UnitY();
+  const Eigen::Vector3f sensor = centre + 10.0f * u;
+  ASSERT_TRUE(filter.on_robot(centre));
+  ASSERT_FALSE(filter.on_robot(sensor));
+  const Eigen::Vector3f behind = centre - 3.0f * u;  // past the bucket on the same ray
+  ASSERT_FALSE(filter.on_robot(behind));
+  EXPECT_TRUE(filter.seen_through_robot(sensor, behind));
+  // Out beyond the bucket tip (the arm's farthest point): a ray that misses the arm.
+  const Eigen::Vector3f side = behind + Eigen::Vector3f(4.0f, 0.0f, 0.0f);
+  EXPECT_FALSE(filter.seen_through_robot(sensor, side, 0.2f));
+  // A shape hides nothing from a sensor inside it (a camera in the cab's box).
+  EXPECT_FALSE(filter.seen_through_robot(centre, centre - 0.05f * u));
+  SensorCloud cloud;
+  cloud.origin_W = sensor.cast<double>();
+  cloud.points_W = {behind, side};
+  FusedCloud fused{cloud};
+  size_t shadowed = 0;
+  EXPECT_EQ(filter.apply(fused, &shadowed), 1u);
+  EXPECT_EQ(shadowed, 1u);
+  ASSERT_EQ(fused[0].points_W.size(), 1u);
+  EXPECT_EQ(fused[0].points_W[0], side);
+  // A point seen through the arm clears its ray only up to the arm.
+  ASSERT_EQ(fused[0].free_ends_W.size(), 1u);
+  EXPECT_TRUE(filter.on_robot(fused[0].free_ends_W[0] - 0.01f * u));
+  EXPECT_GT((fused[0].free_ends_W[0] - behind).norm(), 3.0f);
+  // Where the ray along -u enters the padded bucket, and the true one.
+  float padded = 0.0f, bare = 0.0f;
+  while (padded < 10.0f && !filter.on_robot(sensor - padded * u)) padded += 0.005f;
+  SelfFilter no_padding(robot(), X_WB, 0.0);
+  no_padding.set_state(q);
+  while (bare < 10.0f && !no_padding.on_robot(sensor - bare * u)) bare += 0.005f;
+  ASSERT_LT(padded, bare);
+  // A point 5 cm in front of the padded bucket: kept by an exact sensor, dropped by a stereo
+  // camera, whose range is uncertain by more than the 0.25 m to the bucket at 10 m (it may be
+  // the bucket's own surface, measured nearer).
+  const Eigen::Vector3f front = sensor - (padded - 0.05f) * u;
+  ASSERT_FALSE(filter.on_robot(front));
+  SensorCloud exact_cloud = cloud, stereo_cloud = cloud;
+  exact_cloud.points_W = {front};
+  stereo_cloud.points_W = {front};
+  stereo_cloud.range_sigma_per_m2 = kStereoDisparitySigmaPx / (500.0 * 0.3);
+  FusedCloud a{exact_cloud}, b{stereo_cloud};
+  EXPECT_EQ(filter.apply(a), 0u);
+  EXPECT_EQ(filter.apply(b), 1u);
+  // A point seen just past the bucket's edge, within the padding but beyond the bucket itself:
+  // hidden, as the contains test pads the arm.
+  Eigen::Vector3f past_edge = behind;
+  while (past_edge.z() < behind.z() + 5.0f && filter.seen_through_robot(sensor, past_edge, 0.0f)) {
+    past_edge.z() += 0.005f;
+  }
+  ASSERT_FALSE(filter.seen_through_robot(sensor, past_edge, 0.0f));
+  ASSERT_TRUE(filter.seen_through_robot(sensor, past_edge, 0.2f));
+  SensorCloud edge_cloud = cloud;
+  edge_cloud.points_W = {past_edge};
+  FusedCloud c{edge_cloud};
+  EXPECT_EQ(filter.apply(c), 1u);
 }
 
 SensorCloud wall_cloud(double x, const Eigen::Vector3d& origin, double max_range) {

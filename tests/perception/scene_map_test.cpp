@@ -28,12 +28,17 @@ const Fixture& fx() {
 }
 
 // The scene's rig at the initial pose, one frame. Stated target: IoU of occupied voxels against
-// the skirt-free ground truth >= 0.085 at 0.1 m (measured 0.0926 with seed 1; the stock-OctoMap
+// the skirt-free ground truth >= 0.078 at 0.1 m (measured 0.0803 with seed 1; the stock-OctoMap
 // baseline on the raw cloud gets 0.0925, see core/perception/README.md). The IoU is low because
 // one frame's 23k laser rays and one stereo view sample a fraction of the 30 x 30 m site's 98k
-// surface voxels (recall 0.10); precision within one voxel is 0.99. No robot voxel may leak.
+// surface voxels (recall 0.085); precision within one voxel is 0.99. No robot voxel may leak.
+// The target was 0.085 (measured 0.0926) before the self filter's shadow test (issue 20): a
+// frame now drops what the sensors see just past the arm's padded silhouette, where block
+// matching and edge returns left phantom voxels in the air, so one frame maps less of the ground
+// behind the arm. A scan's frames see that ground from other poses: its IoU is no worse (0.265
+// against 0.264 on truck_loading's 12-frame sweep, seed 1).
 TEST(SceneMap, TruckLoadingMapReachesItsStatedAccuracy) {
-  constexpr double kMinIou = 0.085;
+  constexpr double kMinIou = 0.078;
   const Scene& scene = fx().scene;
   const SensorSimulator sim(scene, fx().robot);
   const SensorFrame frame = sim.simulate(scene.robot.initial_q, 1);
@@ -123,9 +128,12 @@ TEST(SceneMap, WhereTheBucketWasBecomesFreeAsTheArmMoves) {
   }
   // A voxel the sensors hit several times in frame 1 takes several frames of misses to clear
   // (OctoMap's log-odds); with one free ray per 0.3 m cube of ray ends (free_ray_leaf_m) a
-  // frame crosses only part of them (every ray: 356 of 388 free after the same 4 frames).
-  EXPECT_GE(static_cast<double>(freed), 0.8 * static_cast<double>(bucket_voxels.size()));
-  EXPECT_LE(static_cast<double>(still_occupied), 0.2 * static_cast<double>(bucket_voxels.size()));
+  // frame crosses only part of them (every ray: 356 of 388 free after the same 4 frames). Rays
+  // seen through the lifted arm clear only up to it (the self filter's shadow test), so the
+  // voxels just behind it, as seen from the sensors, clear more slowly: 287 of 388 after 4
+  // frames (over 310 before the shadow test).
+  EXPECT_GE(static_cast<double>(freed), 0.7 * static_cast<double>(bucket_voxels.size()));
+  EXPECT_LE(static_cast<double>(still_occupied), 0.3 * static_cast<double>(bucket_voxels.size()));
 }
 
 // The self filter keeps the robot out of the map as it moves: after every frame of a motion
@@ -158,7 +166,7 @@ TEST(SceneMap, TrialPerceptionBuildsTheTrialsMapFromASeed) {
   const TrialPerception perception(fx().scene, fx().robot);
   const Eigen::Vector4d q = fx().scene.robot.initial_q;
   const PerceivedMap a = perception.perceive(q, 4);
-  EXPECT_GE(a.iou(), 0.085);
+  EXPECT_GE(a.iou(), 0.078);  // TruckLoadingMapReachesItsStatedAccuracy says why not 0.085
   EXPECT_EQ(a.accuracy.robot_leak_voxels, 0u);
   EXPECT_GT(a.perception_s, 0.0);
   EXPECT_GT(a.simulation_s, 0.0);
@@ -203,6 +211,42 @@ TEST(SceneMap, ASwingSweepScanMapsMoreOfTheSiteThanOneFrame) {
   EXPECT_THROW(swing_sweep(robot, q, M_PI, 0), std::invalid_argument);
   EXPECT_THROW(swing_sweep(robot, q, -1.0, 4), std::invalid_argument);
   EXPECT_THROW(perception.perceive_scan({}, 4), std::invalid_argument);
+}
+
+// The scan leaves no phantom of the arm: the sensors see the arm's silhouette at every pose of
+// the sweep (block matching smears it, a laser's edge returns mix it with the background), and
+// no occupied voxel away from the true surfaces may hang within half a metre of where the arm
+// stood. Such a voxel is where the dig then sends the stick (issue 20: "goal configuration:
+// stick_body touches map" on every perceived truck_loading trial).
+TEST(SceneMap, AScanLeavesNoPhantomVoxelsWhereTheArmStood) {
+  const TrialPerception perception(fx().scene, fx().robot);
+  const Backhoe& robot = fx().robot;
+  const std::vector<Eigen::Vector4d> sweep =
+      swing_sweep(robot, fx().scene.robot.initial_q, M_PI, 12);
+  const PerceivedMap scanned = perception.perceive_scan(sweep, 1);
+  const double res = perception.settings().map.resolution_m;
+  std::set<std::array<int, 3>> truth;
+  for (const VoxelKey& k : perception.truth()) truth.insert({k.x(), k.y(), k.z()});
+  const auto near_truth = [&](const VoxelKey& k) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          if (truth.count({k.x() + dx, k.y() + dy, k.z() + dz})) return true;
+        }
+      }
+    }
+    return false;
+  };
+  SelfFilter near_arm(robot, fx().scene.robot.X_WB, 0.5);
+  const std::vector<VoxelKey> occupied = scanned.map.occupied_keys();
+  size_t phantoms = 0;
+  for (const Eigen::Vector4d& q : sweep) {
+    near_arm.set_state(q);
+    for (const VoxelKey& k : occupied) {
+      if (near_arm.on_robot(voxel_center(k, res).cast<float>()) && !near_truth(k)) ++phantoms;
+    }
+  }
+  EXPECT_EQ(phantoms, 0u);
 }
 
 Scene small_rig_scene() {
