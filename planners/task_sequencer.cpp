@@ -43,6 +43,7 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
       }
       const Eigen::Vector3d margin = Eigen::Vector3d::Constant(kDigZoneMargin_m);
       dig_zone_W = Eigen::AlignedBox3d(zone.min() - margin, zone.max() + margin);
+      dig_zones_W_.push_back(*dig_zone_W);
     }
     phases_.push_back(std::move(phase));
   }

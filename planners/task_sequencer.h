@@ -34,6 +34,9 @@ class TaskSequencer {
 
   const std::string& task_name() const { return task_name_; }
   const std::vector<PhasePlan>& phases() const { return phases_; }
+  /// The dig zone of every dig phase, in order (W): the box of its via points and goal grown
+  /// by kDigZoneMargin_m, the tip region of its soil.
+  const std::vector<Eigen::AlignedBox3d>& dig_zones_W() const { return dig_zones_W_; }
   /// The problem of phase `index` starting at `start` (the end of the previous phase's path)
   /// with velocity `start_qd` (that path's end velocity). Its seed is derived from the trial
   /// seed and the phase index; every phase but the last may flow into the next (flow_out).
@@ -47,6 +50,7 @@ class TaskSequencer {
   std::string task_name_;
   std::string site_;  ///< the scene file's name (PlanningProblem::site)
   std::vector<PhasePlan> phases_;
+  std::vector<Eigen::AlignedBox3d> dig_zones_W_;
 };
 
 }  // namespace backhoe

@@ -219,8 +219,31 @@ struct PlanningWorld {
 // the one trial-perception entry point (TrialPerception: sensor noise from
 // derive_seed(seed, "perception")). The octree is written as <out_dir>/map.bt, the map the
 // trial planned on (the failure export shows it); returns it as the planners' voxel map.
-VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOptions& options,
-                       const fs::path& out_dir, PerceptionResult* perception) {
+// Where the bucket may touch perceived soil: each dig zone of the task (a box of bucket-tip
+// positions) grown by how far the bucket's shapes reach from its tip, so the soil under a bucket
+// whose tip is in the zone is inside.
+std::vector<Eigen::AlignedBox3d> perceived_dig_zones_W(const Backhoe& robot,
+                                                       const TaskSequencer& sequencer) {
+  const Eigen::Vector4d q = Eigen::Vector4d::Zero();
+  const LinkPoses X = robot.forward_kinematics(q);
+  const Eigen::Vector3d p_BT = robot.tip_pose(q).translation();
+  double reach = 0.0;
+  for (const LinkShape& shape : robot.collision_shapes()) {
+    if (shape.link != LinkId::kBucket) continue;
+    const Eigen::Vector3d c = (X[static_cast<size_t>(LinkId::kBucket)] * shape.X_LS).translation();
+    reach = std::max(reach, (c - p_BT).norm() + bounding_radius(shape));
+  }
+  std::vector<Eigen::AlignedBox3d> zones;
+  for (const Eigen::AlignedBox3d& z : sequencer.dig_zones_W()) {
+    const Eigen::Vector3d grow = Eigen::Vector3d::Constant(reach);
+    zones.emplace_back(z.min() - grow, z.max() + grow);
+  }
+  return zones;
+}
+
+VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const TaskSequencer& sequencer,
+                       const RunOptions& options, const fs::path& out_dir,
+                       PerceptionResult* perception) {
   PerceptionSettings settings;
   settings.map.resolution_m = options.map_resolution_m;
   settings.voxel_leaf_m = options.map_resolution_m;
@@ -237,9 +260,11 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
   perceived.map.write_bt((out_dir / "map.bt").string());
   const octomap::OcTree& tree = perceived.map.octree();
   const VoxelMap occupied = voxel_map_from_octree(tree);
+  // The soil the bucket may touch: near the surveyed surface, in the task's dig zones only.
   VoxelMap map = voxel_map_from_octree(
       tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
-                                        options.map_resolution_m));
+                                        options.map_resolution_m,
+                                        perceived_dig_zones_W(robot, sequencer)));
   perception->time_s = perceived.perception_s;
   perception->map_iou = perceived.accuracy.all.iou();
   perception->precision = perceived.accuracy.all.precision();
@@ -254,6 +279,7 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
 }
 
 std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const Scene& scene,
+                                                   const TaskSequencer& sequencer,
                                                    const RunOptions& options,
                                                    const fs::path& out_dir) {
   const auto t_world = std::chrono::steady_clock::now();
@@ -269,7 +295,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
     VoxelMap map;
     if (options.map_source == MapSource::kPerceived) {
       world->perception.emplace();
-      map = perceived_map(robot, scene, options, out_dir, &*world->perception);
+      map = perceived_map(robot, scene, sequencer, options, out_dir, &*world->perception);
     } else {
       map = oracle_voxel_map(scene, options.map_resolution_m);
     }
@@ -505,7 +531,8 @@ TrialSummary run_trial(const RunOptions& options) {
 
   spdlog::info("trial: scene {} ({}), planner {}, seed {}", scene.name, scene.source_path,
                planner->name(), options.seed);
-  const std::unique_ptr<PlanningWorld> world = make_planning_world(robot, scene, options, out_dir);
+  const std::unique_ptr<PlanningWorld> world =
+      make_planning_world(robot, scene, sequencer, options, out_dir);
 
   TrialResult result;
   result.backhoe_bench_version = BACKHOE_VERSION;

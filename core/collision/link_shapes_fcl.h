@@ -26,20 +26,6 @@ inline Geometry make_shape(const LinkShape& shape) {
   return nullptr;
 }
 
-/// Radius of a sphere about the shape frame's origin that contains the shape, for cheap
-/// broad-phase tests.
-inline double bounding_radius(const LinkShape& shape) {
-  switch (shape.type) {
-    case LinkShape::Type::kBox:
-      return 0.5 * shape.size.norm();
-    case LinkShape::Type::kCylinder:
-      return std::hypot(shape.size.x(), 0.5 * shape.size.y());
-    case LinkShape::Type::kSphere:
-      return shape.size.x();
-  }
-  return 0.0;
-}
-
 /// Links joined by one joint (or the same link): never tested against each other.
 inline bool adjacent(LinkId a, LinkId b) {
   return std::abs(static_cast<int>(a) - static_cast<int>(b)) <= 1;

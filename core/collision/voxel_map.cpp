@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -114,19 +115,31 @@ VoxelMap voxel_map_from_octree(const octomap::OcTree& tree, const std::vector<Vo
   return map;
 }
 
-std::vector<VoxelKey> terrain_voxels_near_surface(
-    const std::vector<VoxelKey>& occupied, double resolution_m, const Terrain& terrain,
-    double band_m, const std::optional<Eigen::AlignedBox3d>& dig_zone_W) {
+std::vector<VoxelKey> terrain_voxels_near_surface(const std::vector<VoxelKey>& occupied,
+                                                  double resolution_m, const Terrain& terrain,
+                                                  double band_m,
+                                                  const std::vector<Eigen::AlignedBox3d>& zones_W) {
   check_resolution(resolution_m, "terrain_voxels_near_surface");
   if (!(band_m >= 0.0) || !std::isfinite(band_m)) {
     throw std::invalid_argument("terrain_voxels_near_surface: band " + std::to_string(band_m) +
                                 " m, expected a length >= 0");
   }
+  const double half = 0.5 * resolution_m;
   std::vector<VoxelKey> out;
   for (const VoxelKey& key : occupied) {
     const Eigen::Vector3d c = voxel_center(key, resolution_m);
-    if (dig_zone_W && !dig_zone_W->contains(c)) continue;
-    if (c.z() <= terrain.height_at(c.x(), c.y()) + band_m) out.push_back(key);
+    if (!zones_W.empty() &&
+        std::none_of(zones_W.begin(), zones_W.end(),
+                     [&](const Eigen::AlignedBox3d& z) { return z.contains(c); })) {
+      continue;
+    }
+    double highest = -std::numeric_limits<double>::infinity();
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) {
+        highest = std::max(highest, terrain.height_at(c.x() + i * half, c.y() + j * half));
+      }
+    }
+    if (c.z() - half <= highest + band_m) out.push_back(key);
   }
   return out;
 }

@@ -9,10 +9,11 @@
 /// occupied voxel stays forbidden. Two ways to make it:
 ///  - oracle maps (tests, benchmarks): the voxels the scene's terrain mesh passes through and no
 ///    other object's mesh does (a voxel shared by the truck and the ground stays forbidden);
-///  - perceived maps: terrain_voxels_near_surface() labels the occupied voxels whose centre is at
-///    most `band_m` above the site's surveyed terrain surface (Scene::terrain), optionally only
-///    inside a dig-zone box. A truck or obstacle voxel within the band would be allowed, so keep
-///    the band small (a voxel or two) or give the dig zone.
+///  - perceived maps: terrain_voxels_near_surface() labels the occupied voxels that reach down to
+///    within `band_m` of the site's surveyed terrain surface (Scene::terrain) under them,
+///    optionally only inside dig zones (the run labels the task's dig zones only, so the bucket
+///    may touch perceived soil where it digs and nowhere else). A truck or obstacle voxel that
+///    near the ground would be allowed, so keep the band small (a voxel) or give the zones.
 #include <Eigen/Geometry>
 #include <optional>
 #include <vector>
@@ -45,12 +46,16 @@ VoxelMap oracle_voxel_map(const Scene& scene, double resolution_m);
 VoxelMap voxel_map_from_octree(const octomap::OcTree& tree,
                                const std::vector<VoxelKey>& terrain = {});
 
-/// Occupied voxels of `occupied` (resolution `resolution_m`) whose centre is at most `band_m`
-/// above the terrain surface, and inside `dig_zone_W` when given: the dig allowance for a map
-/// without labels (see the file comment). Throws std::invalid_argument for a negative band.
+/// Occupied voxels of `occupied` (resolution `resolution_m`) whose bottom face lies at most
+/// `band_m` above the highest terrain surface under the voxel (sampled at its corners, edge
+/// midpoints and centre), and whose centre is inside one of `zones_W` when any are given: the
+/// dig allowance for a map without labels (see the file comment). The voxel's whole footprint
+/// counts because a perceived surface point may lie anywhere in its voxel, on a pile's flank up
+/// to slope x half a diagonal higher than under the centre. Throws std::invalid_argument for a
+/// negative band.
 std::vector<VoxelKey> terrain_voxels_near_surface(
     const std::vector<VoxelKey>& occupied, double resolution_m, const Terrain& terrain,
-    double band_m, const std::optional<Eigen::AlignedBox3d>& dig_zone_W = std::nullopt);
+    double band_m, const std::vector<Eigen::AlignedBox3d>& zones_W = {});
 
 /// Marks `keys` occupied (clamping maximum) in `tree`, whose resolution is the keys' grid; prunes.
 void fill_octree(const std::vector<VoxelKey>& keys, octomap::OcTree* tree);

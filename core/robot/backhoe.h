@@ -18,6 +18,7 @@
 ///   psi = psi_offset() + psi_coefficients().dot(q).
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -74,6 +75,20 @@ struct LinkShape {
   /// The URDF <collision name="..."> attribute, or "<link>_<index>" when absent.
   std::string name;
 };
+
+/// Radius of a sphere about the shape frame's origin that contains the shape, for cheap
+/// broad-phase tests.
+inline double bounding_radius(const LinkShape& shape) {
+  switch (shape.type) {
+    case LinkShape::Type::kBox:
+      return 0.5 * shape.size.norm();
+    case LinkShape::Type::kCylinder:
+      return std::hypot(shape.size.x(), 0.5 * shape.size.y());
+    case LinkShape::Type::kSphere:
+      return shape.size.x();
+  }
+  return 0.0;
+}
 
 /// Mass properties of one link, from the URDF <inertial> element (zero mass when absent).
 struct LinkInertial {

@@ -213,6 +213,30 @@ TEST_F(Cli, RunWritesAResultForInterpolationOnTruckLoading) {
   }
 }
 
+// Issue 20: on a map perceived by a scan, the bucket may dig the perceived soil of the task's
+// dig zone, and the arm's own silhouette leaves no phantom voxel in its way. Every phase plans on
+// both sites that need no unseen obstacle (before: "goal configuration: stick_body touches map"
+// at the dig), and the dense check on the exact scene passes.
+TEST_F(Cli, ThePerceivedMapOfAScanLetsTheBucketDigItsSoil) {
+  for (const auto& [site, seed] : {std::pair<std::string, int>{"truck_loading", 1},
+                                   std::pair<std::string, int>{"trench_digging", 4}}) {
+    const Output o = run_cli("run --scene " + kScenes + "/" + site +
+                             ".yaml --planner rrtconnect --seed " + std::to_string(seed) +
+                             " --backend octree --map-source perceived --scan-sweep 180 "
+                             "--no-execute --out " +
+                             out_.string());
+    ASSERT_EQ(o.exit_code, 0) << o.text;
+    std::ifstream in(out_ / "result.json");
+    const auto result = nlohmann::json::parse(in);
+    for (const auto& phase : result["phases"]) {
+      EXPECT_EQ(phase["status"], "Exact solution") << site << ": " << phase.dump(2);
+    }
+    EXPECT_TRUE(result["path_valid"].get<bool>()) << site;
+    EXPECT_EQ(result["perception"]["scan_frames"], 12);
+    fs::remove_all(out_);
+  }
+}
+
 }  // namespace
 
 // The README's "Adding a scene" recipe in a temporary tree: a scene file (here the default scene

@@ -725,6 +725,50 @@ TEST(Backends, BadInput) {
   EXPECT_EQ(octree_full.nearest_obstacle(Eigen::Vector3d(1, 1, 1)).distance_m, 0.0);
 }
 
+// Perceived soil on a pile's flank: a surface point may lie anywhere in its voxel, so a voxel
+// whose footprint reaches the surface is soil even when the surface under its centre is more
+// than a voxel below it; a voxel floating above the pile is not, nor one outside the zones.
+TEST(VoxelMap, PerceivedSoilOnAFlankIsLabelledByTheVoxelsFootprint) {
+  Terrain terrain;
+  terrain.origin_xy = Eigen::Vector2d(-10, -10);
+  terrain.size_xy = Eigen::Vector2d(20, 20);
+  Pile pile;
+  pile.center_xy = Eigen::Vector2d(0, 0);
+  pile.height_m = 2.0;
+  pile.radius_m = 2.0;
+  terrain.piles.push_back(pile);
+  // On the flank the surface falls 1 m per metre: find a voxel whose centre is 0.13 m above
+  // the surface under it and whose footprint corner reaches below the surface + one voxel.
+  std::vector<VoxelKey> flank, floating;
+  for (int i = 0; i < 20; ++i) {
+    const VoxelKey k(i, 0, 0);
+    const Eigen::Vector3d c = voxel_center(k, kRes);
+    const double h = terrain.height_at(c.x(), c.y());
+    if (h < 0.3 || h > 1.7) continue;  // on the flank
+    const VoxelKey at(i, 0, static_cast<int>(std::floor((h + 0.13) / kRes)));
+    flank.push_back(at);
+    floating.push_back(at + VoxelKey(0, 0, 5));
+  }
+  ASSERT_FALSE(flank.empty());
+  int above_a_voxel = 0;  // those the centre alone would have rejected
+  for (const VoxelKey& k : flank) {
+    const Eigen::Vector3d c = voxel_center(k, kRes);
+    const std::vector<VoxelKey> one{k};
+    if (c.z() > terrain.height_at(c.x(), c.y()) + kRes) {
+      ++above_a_voxel;
+      EXPECT_EQ(terrain_voxels_near_surface(one, kRes, terrain, kRes).size(), 1u)
+          << "flank voxel at " << c.transpose();
+    }
+  }
+  EXPECT_GT(above_a_voxel, 0);
+  EXPECT_TRUE(terrain_voxels_near_surface(floating, kRes, terrain, kRes).empty());
+  const Eigen::AlignedBox3d far(Eigen::Vector3d(5, 5, -1), Eigen::Vector3d(6, 6, 3));
+  EXPECT_TRUE(terrain_voxels_near_surface(flank, kRes, terrain, kRes, {far}).empty());
+  const Eigen::AlignedBox3d around(Eigen::Vector3d(-3, -3, -1), Eigen::Vector3d(3, 3, 3));
+  EXPECT_EQ(terrain_voxels_near_surface(flank, kRes, terrain, kRes, {far, around}).size(),
+            flank.size());
+}
+
 TEST(VoxelMap, FromAnOctreeAndTerrainLabels) {
   const VoxelMap oracle = oracle_voxel_map(flat_ground_with(), kRes);
   ASSERT_FALSE(oracle.occupied.empty());
@@ -750,7 +794,7 @@ TEST(VoxelMap, FromAnOctreeAndTerrainLabels) {
   EXPECT_EQ(labels.size(), oracle.occupied.size());
   const std::vector<VoxelKey> in_zone = terrain_voxels_near_surface(
       oracle.occupied, kRes, terrain, kRes,
-      Eigen::AlignedBox3d(Eigen::Vector3d(5, -2, -0.5), Eigen::Vector3d(9, 2, 1)));
+      {Eigen::AlignedBox3d(Eigen::Vector3d(5, -2, -0.5), Eigen::Vector3d(9, 2, 1))});
   EXPECT_EQ(in_zone.size(), 2u * 40u * 40u);
   EXPECT_THAT([&] { terrain_voxels_near_surface(oracle.occupied, kRes, terrain, -1.0); },
               ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("band -1")));
