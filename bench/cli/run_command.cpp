@@ -54,6 +54,10 @@ class RunCommand final : public Command {
         "Perceived maps: swing sweep about the start pose before the task [deg] "
         "(0: one frame at the start pose; the sweep's duration counts in the cycle time)");
     run->add_option("--scan-frames", o.scan_frames, "Frames of the scan sweep fused into the map");
+    run->add_option("--in-loop-hz", o.in_loop_hz,
+                    "Perceived maps: perception in the loop, frames per second of execution fused "
+                    "into the map from the simulated arm's joint states; each phase is planned "
+                    "when it starts on the map as it stands (0: off, plan every phase first)");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "
                     "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");

@@ -77,6 +77,9 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
       args.insert(args.end(), {"--scan-sweep", number_text(t.collision.scan_sweep_deg),
                                "--scan-frames", std::to_string(t.collision.scan_frames)});
     }
+    if (t.collision.in_loop_hz > 0.0) {
+      args.insert(args.end(), {"--in-loop-hz", number_text(t.collision.in_loop_hz)});
+    }
   }
   if (!spec.task.empty()) args.insert(args.end(), {"--task", spec.task});
   for (const auto& [k, v] : t.planner.params) args.insert(args.end(), {"--param", k + "=" + v});
@@ -281,31 +284,31 @@ void write_experiment_json(const fs::path& root, const ExperimentSpec& spec, siz
 
 // trial.json: what the trial runs (the results writer groups and labels runs by it).
 void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const TrialSpec& t) {
-  write_json_atomically(
-      dir / "trial.json",
-      {{"index", t.index},
-       {"id", t.id},
-       {"experiment", spec.name},
-       {"experiment_key", t.experiment_key},
-       {"scene_file", t.scene_file},
-       {"scene", t.scene_stem},
-       {"planner", t.planner.name},
-       {"planner_label", t.planner.label},
-       {"params", t.planner.params},
-       {"backend", to_text(t.collision.backend)},
-       {"map_source", to_text(t.collision.map_source)},
-       {"map_resolution_m", t.collision.map_resolution_m},
-       {"scan_sweep_deg", t.collision.scan_sweep_deg},
-       {"scan_frames", t.collision.scan_frames},
-       {"hydraulics", t.hydraulics},
-       {"dig", t.soil ? "soil" : "filled"},
-       {"execute", spec.execute},
-       {"seed", t.seed},
-       {"time_limit_s", spec.time_limit_s},
-       {"memory_limit_mb", spec.limits.memory_mb},
-       {"wall_limit_s", spec.resolved_wall_s()},
-       {"perturbation", perturbation_to_json(spec.perturbation)},
-       {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>")}});
+  json j = {{"index", t.index},
+            {"id", t.id},
+            {"experiment", spec.name},
+            {"experiment_key", t.experiment_key},
+            {"scene_file", t.scene_file},
+            {"scene", t.scene_stem},
+            {"planner", t.planner.name},
+            {"planner_label", t.planner.label},
+            {"params", t.planner.params},
+            {"backend", to_text(t.collision.backend)},
+            {"map_source", to_text(t.collision.map_source)},
+            {"map_resolution_m", t.collision.map_resolution_m},
+            {"scan_sweep_deg", t.collision.scan_sweep_deg},
+            {"scan_frames", t.collision.scan_frames},
+            {"hydraulics", t.hydraulics},
+            {"dig", t.soil ? "soil" : "filled"},
+            {"execute", spec.execute},
+            {"seed", t.seed},
+            {"time_limit_s", spec.time_limit_s},
+            {"memory_limit_mb", spec.limits.memory_mb},
+            {"wall_limit_s", spec.resolved_wall_s()},
+            {"perturbation", perturbation_to_json(spec.perturbation)},
+            {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>")}};
+  if (t.collision.in_loop_hz > 0.0) j["in_loop_hz"] = t.collision.in_loop_hz;  // only where given
+  write_json_atomically(dir / "trial.json", j);
 }
 
 void write_status_json(const fs::path& dir, const TrialOutcome& o, const json& earlier_attempts) {

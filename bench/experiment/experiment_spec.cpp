@@ -108,7 +108,9 @@ std::string CollisionSetting::label() const {
   const std::string scan = scan_sweep_deg > 0.0 ? "-scan" + number_text(scan_sweep_deg) + "x" +
                                                       std::to_string(scan_frames)
                                                 : "";
-  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan;
+  const std::string loop = in_loop_hz > 0.0 ? "-loop" + number_text(in_loop_hz) + "hz" : "";
+  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan +
+         loop;
 }
 
 double ExperimentSpec::resolved_wall_s() const {
@@ -219,13 +221,29 @@ void read_scan(const std::string& path, const YAML::Node& n, CollisionSetting* s
   }
 }
 
+// A collision setting's `in_loop: {hz: H}`: perception in the loop, only for a perceived map.
+void read_in_loop(const std::string& path, const YAML::Node& n, CollisionSetting* setting) {
+  if (!n.IsMap()) fail(path, n, "in_loop: expected {hz: FRAMES_PER_SECOND}");
+  check_keys(path, n, {"hz"}, "in_loop");
+  if (setting->map_source != MapSource::kPerceived) {
+    fail(path, n, "in_loop: frames in the loop update a perceived map: needs map: perceived");
+  }
+  if (!n["hz"]) fail(path, n, "in_loop: hz missing (the sensor rate in frames per second)");
+  setting->in_loop_hz = as<double>(path, n["hz"], "hz", "frames per second");
+  if (!(setting->in_loop_hz > 0.0) || !(setting->in_loop_hz <= kMaxInLoopHz)) {
+    fail(path, n["hz"],
+         "in_loop: hz " + number_text(setting->in_loop_hz) + ", expected more than 0 and at most " +
+             number_text(kMaxInLoopHz) + " frames per second (leave in_loop out for none)");
+  }
+}
+
 void read_collision(const std::string& path, const YAML::Node& root, ExperimentSpec* out) {
   ExperimentSpec& spec = *out;
   if (root["collision"]) {
     const YAML::Node c = root["collision"];
     if (!c.IsSequence() || c.size() == 0) fail(path, c, "collision: expected a list");
     for (const auto& e : c) {
-      check_keys(path, e, {"backend", "map", "resolution", "scan"}, "collision");
+      check_keys(path, e, {"backend", "map", "resolution", "scan", "in_loop"}, "collision");
       CollisionSetting setting;
       const std::string backend =
           e["backend"] ? as<std::string>(path, e["backend"], "backend", "text") : "exact";
@@ -258,6 +276,7 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
                  " to " + number_text(kMaxMapResolutionM));
       }
       if (e["scan"]) read_scan(path, e["scan"], &setting);
+      if (e["in_loop"]) read_in_loop(path, e["in_loop"], &setting);
       if (!uses_map(setting.backend)) setting = CollisionSetting{};  // map settings unused
       for (const CollisionSetting& other : spec.collision) {
         if (other.label() == setting.label()) {
@@ -496,6 +515,14 @@ ExperimentSpec load_experiment_yaml(const std::string& path, const std::string& 
   read_budget(path, root, &spec);
   read_perturbation(path, root, &spec);
   read_limits(path, root, &spec);
+  if (!spec.execute) {
+    for (size_t i = 0; i < spec.collision.size(); ++i) {
+      if (spec.collision[i].in_loop_hz > 0.0) {
+        fail(path, root["collision"][i]["in_loop"],
+             "in_loop with execute: false: the in-loop frames are taken from the executed arm");
+      }
+    }
+  }
   // The expansion's size before it is built (each trial is a struct and a folder).
   const double trials = static_cast<double>(spec.scene_files.size()) * spec.collision.size() *
                         spec.hydraulics.size() * spec.dig.size() * spec.planners.size() *
@@ -543,6 +570,7 @@ json experiment_identity(const ExperimentSpec& spec) {
     if (c.scan_sweep_deg > 0.0) {
       collision.back()["scan"] = {{"sweep_deg", c.scan_sweep_deg}, {"frames", c.scan_frames}};
     }
+    if (c.in_loop_hz > 0.0) collision.back()["in_loop"] = {{"hz", c.in_loop_hz}};
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.
   json seeds;

@@ -41,7 +41,11 @@ struct CollisionSetting {
   /// in the cycle; 0: one frame at the start pose.
   double scan_sweep_deg = 0.0;
   int scan_frames = 12;
-  /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12", ...: used in trial ids
+  /// Perception in the loop (`run --in-loop-hz`): frames per second of execution fused into the
+  /// perceived map, each phase planned on the map as it stands when it starts; 0: off.
+  double in_loop_hz = 0.0;
+  /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12",
+  /// "octree-perceived-0.1-scan180x12-loop2hz", ...: used in trial ids
   /// and OMPL experiment names.
   std::string label() const;
 };

@@ -149,6 +149,20 @@ void validate_options(const RunOptions& options) {
     throw std::invalid_argument("--map-resolution " + std::to_string(options.map_resolution_m) +
                                 ": expected a positive length in metres");
   }
+  if (!(options.in_loop_hz >= 0.0 && options.in_loop_hz <= kMaxInLoopHz)) {
+    throw std::invalid_argument("--in-loop-hz " + std::to_string(options.in_loop_hz) +
+                                ": expected 0 (off) to " + std::to_string(kMaxInLoopHz) +
+                                " frames per second");
+  }
+  if (options.in_loop_hz > 0.0 && options.map_source != MapSource::kPerceived) {
+    throw std::invalid_argument(
+        "--in-loop-hz without --map-source perceived: the in-loop frames update the perceived "
+        "map");
+  }
+  if (options.in_loop_hz > 0.0 && !options.execute) {
+    throw std::invalid_argument(
+        "--in-loop-hz with --no-execute: the in-loop frames are taken from the executed arm");
+  }
 }
 
 }  // namespace
@@ -213,43 +227,71 @@ struct PlanningWorld {
   FclSceneWorld exact;
   std::unique_ptr<CollisionWorld> map;
   std::optional<PerceptionResult> perception;
+  /// Perceived maps: the rig and the map it fuses, kept for the in-loop frames.
+  struct Mapping {
+    Mapping(const Scene& scene, const Backhoe& robot, const PerceptionSettings& settings)
+        : rig(scene, robot, settings), fusion(rig) {}
+    TrialPerception rig;
+    MapFusion fusion;
+  };
+  std::unique_ptr<Mapping> mapping;
 };
+
+// The planners' voxel map of a fused perceived map: its occupied cells, the terrain's cells
+// near the perceived surface filled below it.
+VoxelMap voxel_map_of(const MapFusion& fusion, const Scene& scene, double resolution_m) {
+  const octomap::OcTree& tree = fusion.map().octree();
+  const VoxelMap occupied = voxel_map_from_octree(tree);
+  return voxel_map_from_octree(
+      tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
+                                        resolution_m));
+}
+
+// The world the map backends plan on, over `map`.
+std::unique_ptr<CollisionWorld> map_world(const Backhoe& robot, const Scene& scene,
+                                          const RunOptions& options, VoxelMap map) {
+  if (options.backend == CollisionBackend::kFast) {
+    return std::make_unique<FastWorld>(robot, scene.robot.X_WB, std::move(map));
+  }
+  return std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, std::move(map));
+}
 
 // One frame of the rig at the initial pose, as the machine sees the site before it moves, through
 // the one trial-perception entry point (TrialPerception: sensor noise from
 // derive_seed(seed, "perception")). The octree is written as <out_dir>/map.bt, the map the
 // trial planned on (the failure export shows it); returns it as the planners' voxel map.
+// The scan's frames are those of TrialPerception::perceive_scan (the same seeds), fused in the
+// kept fusion so in-loop frames can join them.
 VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOptions& options,
-                       const fs::path& out_dir, PerceptionResult* perception) {
-  PerceptionSettings settings;
-  settings.map.resolution_m = options.map_resolution_m;
-  settings.voxel_leaf_m = options.map_resolution_m;
-  const TrialPerception perception_rig(scene, robot, settings);
+                       const fs::path& out_dir, PlanningWorld::Mapping* mapping,
+                       PerceptionResult* perception) {
   const Eigen::Vector4d& q0 = scene.robot.initial_q;
   const double sweep = options.scan_sweep_deg * M_PI / 180.0;
   const std::vector<Eigen::Vector4d> scan = sweep > 0.0
                                                 ? swing_sweep(robot, q0, sweep, options.scan_frames)
                                                 : std::vector<Eigen::Vector4d>{q0};
-  const PerceivedMap perceived = perception_rig.perceive_scan(scan, options.seed);
+  MapFusion& fusion = mapping->fusion;
+  for (size_t i = 0; i < scan.size(); ++i) {
+    fusion.add_frame(scan[i],
+                     derive_seed(options.seed, i == 0 ? std::string("perception")
+                                                      : "perception.scan." + std::to_string(i)));
+  }
+  const MapAccuracy accuracy = fusion.accuracy(scan.back());
   perception->scan_frames = static_cast<int>(scan.size());
   perception->scan_time_s =
       sweep > 0.0 ? swing_sweep_duration_s(robot, swing_sweep_waypoints(robot, q0, sweep)) : 0.0;
-  perceived.map.write_bt((out_dir / "map.bt").string());
-  const octomap::OcTree& tree = perceived.map.octree();
-  const VoxelMap occupied = voxel_map_from_octree(tree);
-  VoxelMap map = voxel_map_from_octree(
-      tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
-                                        options.map_resolution_m));
-  perception->time_s = perceived.perception_s;
-  perception->map_iou = perceived.accuracy.all.iou();
-  perception->precision = perceived.accuracy.all.precision();
-  perception->recall = perceived.accuracy.all.recall();
+  fusion.map().write_bt((out_dir / "map.bt").string());
+  VoxelMap map = voxel_map_of(fusion, scene, options.map_resolution_m);
+  perception->time_s = fusion.perception_s();
+  perception->map_iou = accuracy.all.iou();
+  perception->precision = accuracy.all.precision();
+  perception->recall = accuracy.all.recall();
   perception->occupied_voxels = map.occupied.size();
-  perception->robot_leak_voxels = perceived.accuracy.robot_leak_voxels;
-  perception->warnings = perceived.warnings;
+  perception->robot_leak_voxels = accuracy.robot_leak_voxels;
+  perception->warnings = fusion.warnings();
   spdlog::info("perceived map: {} frames ({:.1f} s of sweep), {} voxels in {:.3f} s, IoU {:.3f}",
                perception->scan_frames, perception->scan_time_s, map.occupied.size(),
-               perception->time_s, perceived.iou());
+               perception->time_s, accuracy.all.iou());
   return map;
 }
 
@@ -268,16 +310,17 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
              options.backend == CollisionBackend::kOctree) {
     VoxelMap map;
     if (options.map_source == MapSource::kPerceived) {
+      PerceptionSettings settings;
+      settings.map.resolution_m = options.map_resolution_m;
+      settings.voxel_leaf_m = options.map_resolution_m;
+      world->mapping = std::make_unique<PlanningWorld::Mapping>(scene, robot, settings);
       world->perception.emplace();
-      map = perceived_map(robot, scene, options, out_dir, &*world->perception);
+      map =
+          perceived_map(robot, scene, options, out_dir, world->mapping.get(), &*world->perception);
     } else {
       map = oracle_voxel_map(scene, options.map_resolution_m);
     }
-    if (options.backend == CollisionBackend::kFast) {
-      world->map = std::make_unique<FastWorld>(robot, scene.robot.X_WB, map);
-    } else {
-      world->map = std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map);
-    }
+    world->map = map_world(robot, scene, options, std::move(map));
   }
   spdlog::info("collision worlds built in {:.3f} s; planning on '{}'",
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t_world).count(),
@@ -405,13 +448,18 @@ Trajectory plan_phases(const Backhoe& robot, const Scene& scene, Planner& planne
   return joined;
 }
 
+SimSettings trial_sim_settings(const RunOptions& options) {
+  SimSettings sim;
+  sim.hydraulics.enabled = options.hydraulics;
+  sim.soil.start = options.dig_pile ? SoilStart::kSoil : SoilStart::kFilled;
+  return sim;
+}
+
 // The joined trajectory in the Bullet harness against the true scene (core/sim).
 TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Trajectory& joined,
                              const TrialResult& result, const RunOptions& options,
                              const fs::path& out_dir) {
-  SimSettings sim;
-  sim.hydraulics.enabled = options.hydraulics;
-  sim.soil.start = options.dig_pile ? SoilStart::kSoil : SoilStart::kFilled;
+  const SimSettings sim = trial_sim_settings(options);
   const ExecutionResult executed =
       execute(robot, scene, joined, execution_phases(scene, result.task, result.phases, "run"), sim,
               options.seed);
@@ -420,6 +468,209 @@ TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Tra
   if (result.perception) count_scan_in_cycle(result.perception->scan_time_s, &execution);
   spdlog::info("{} ({:.1f} s wall)", execution_summary_line(execution), executed.wall_time_s);
   return execution;
+}
+
+// Perception and planning in the loop (RunOptions::in_loop_hz): each phase planned when the
+// execution reaches its start, on the map as it stands then; frames fused from the simulated
+// arm's joint states meanwhile. Phase k + 1 starts from phase k's planned end (and its planned
+// end velocity): that is where the reference the controller tracks is, so the reference stays
+// continuous and the step that starts the phase sees the joined reference (a start at the
+// simulated state would put the tracking error as a jump into the reference).
+class InLoopTrial final : public ExecutionLoop {
+ public:
+  InLoopTrial(const Backhoe& robot, const Scene& scene, Planner& planner,
+              const TaskSequencer& sequencer, PlanningWorld& world, const RunOptions& options,
+              TrialResult* result)
+      : robot_(robot),
+        scene_(scene),
+        planner_(planner),
+        sequencer_(sequencer),
+        world_(world),
+        options_(options),
+        result_(result),
+        q_(scene.robot.initial_q),
+        qd_(Eigen::Vector4d::Zero()) {
+    limits_.time_limit_s = options.time_limit_s;
+    limits_.cpu_time_limit_s = options.cpu_time_limit_s;
+    limits_.check_limit = options.check_limit;
+    mapping_.frame_hz = options.in_loop_hz;
+    q_sensed_ = q_;
+  }
+
+  double frame_period_s() const override { return 1.0 / options_.in_loop_hz; }
+
+  void on_frame(double /*t_s*/, const Eigen::Vector4d& q, const Eigen::Vector4d& /*qd*/) override {
+    MapFusion& fusion = world_.mapping->fusion;
+    const double perception_before = fusion.perception_s();
+    const double sim_before = fusion.simulation_s();
+    fusion.add_frame(
+        q, derive_seed(options_.seed, "perception.loop." + std::to_string(mapping_.frames)));
+    clear_arm(q);
+    mapping_.time_s += fusion.perception_s() - perception_before;
+    mapping_.sensor_sim_s += fusion.simulation_s() - sim_before;
+    ++mapping_.frames;
+    q_sensed_ = q;
+  }
+
+  std::optional<Segment> next_segment(double /*t_s*/, const Eigen::Vector4d& q,
+                                      const Eigen::Vector4d& /*qd*/) override {
+    // The arm is where it is as the phase starts, whatever the last frame saw there.
+    q_sensed_ = q;
+    clear_arm(q);
+    return plan_next();
+  }
+
+  // Plans the next phase on the map as it stands (the first on the scan's map, which the
+  // planning world already holds); std::nullopt when every phase is done or one failed (the
+  // phases after it are recorded as not attempted).
+  std::optional<Segment> plan_next() {
+    const std::vector<PhasePlan>& phases = sequencer_.phases();
+    if (next_ >= phases.size() || failed_) return std::nullopt;
+    const size_t index = next_++;
+    if (index > 0) update_map();
+    mapping_.phases.push_back(map_state(phases[index].spec.name));
+    const auto t_setup = std::chrono::steady_clock::now();
+    planner_.setup(robot_, world_.planning());  // the world's obstacle field is new
+    result_->setup_time_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
+    Trajectory path;
+    PhaseResult record = plan_phase(planner_, sequencer_, index, world_.planning(), q_, qd_,
+                                    limits_, options_.seed, &path);
+    result_->planning_time_s += record.planning_time_s;
+    if (!solved(record.status)) {
+      failed_ = true;
+      const std::string failure = phases[index].spec.name + ": " + record.message;
+      result_->phases.push_back(record);
+      for (size_t i = index + 1; i < phases.size(); ++i) {
+        PhaseResult rest = phase_header(phases[i], q_);
+        rest.message = "an earlier phase failed: " + failure;
+        result_->phases.push_back(rest);
+      }
+      return std::nullopt;
+    }
+    score_phase(robot_, scene_, world_.exact, phases[index], path, options_.check_dt_s, &record);
+    q_ = record.end_q;
+    qd_ = path.yds().row(path.size() - 1).transpose();
+    result_->phases.push_back(record);
+    joined_.append(path);
+    return Segment{std::move(path), index};
+  }
+
+  // The execution's phases, before any is planned: the first timed by its path, the others
+  // never active until their segment arrives.
+  std::vector<ExecutionPhase> execution_phases_ahead(const Trajectory& first) const {
+    std::vector<PhaseResult> headers;
+    for (const PhasePlan& phase : sequencer_.phases()) {
+      PhaseResult header = phase_header(phase, q_);
+      header.planned = true;  // its kind, load, band and target are known; its times are not
+      headers.push_back(header);
+    }
+    std::vector<ExecutionPhase> out =
+        execution_phases(scene_, result_->task, headers, "in-loop run");
+    for (ExecutionPhase& p : out) {
+      p.t_start_s = p.t_end_s = std::numeric_limits<double>::infinity();
+    }
+    out.front().t_start_s = first.start_time();
+    out.front().t_end_s = first.end_time();
+    return out;
+  }
+
+  // The map at the end of the run, the trial's verdict fields and map.bt (the fused map).
+  InLoopMapping finish(const fs::path& out_dir) {
+    mapping_.end = map_state("");
+    world_.mapping->fusion.map().write_bt((out_dir / "map.bt").string());
+    result_->solved = !failed_ && next_ == sequencer_.phases().size();
+    result_->path_valid =
+        result_->solved && std::all_of(result_->phases.begin(), result_->phases.end(),
+                                       [](const PhaseResult& p) { return p.collision_free; });
+    result_->cycle_time_s = joined_.duration();
+    return mapping_;
+  }
+
+  const Trajectory& joined() const { return joined_; }
+
+ private:
+  void clear_arm(const Eigen::Vector4d& q) {
+    const auto t0 = std::chrono::steady_clock::now();
+    mapping_.arm_cleared_voxels += world_.mapping->fusion.clear_arm(q);
+    mapping_.time_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // The planning world rebuilt from the fused octree as it stands.
+  void update_map() {
+    const auto t0 = std::chrono::steady_clock::now();
+    world_.map = map_world(robot_, scene_, options_,
+                           voxel_map_of(world_.mapping->fusion, scene_, options_.map_resolution_m));
+    mapping_.map_update_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  MapState map_state(const std::string& phase) const {
+    const MapFusion& fusion = world_.mapping->fusion;
+    const MapAccuracy accuracy = fusion.accuracy(q_sensed_);
+    MapState m;
+    m.phase = phase;
+    m.frames = fusion.frames();
+    m.occupied_voxels = accuracy.all.map_occupied;
+    m.map_iou = accuracy.all.iou();
+    m.precision = accuracy.all.precision();
+    m.recall = accuracy.all.recall();
+    spdlog::info("in-loop map{}{}: {} frames, {} voxels, IoU {:.3f}, recall {:.3f}",
+                 phase.empty() ? " at the end" : " for phase ", phase, m.frames, m.occupied_voxels,
+                 m.map_iou, m.recall);
+    return m;
+  }
+
+  const Backhoe& robot_;
+  const Scene& scene_;
+  Planner& planner_;
+  const TaskSequencer& sequencer_;
+  PlanningWorld& world_;
+  const RunOptions& options_;
+  TrialResult* result_;
+  Termination limits_;
+  Eigen::Vector4d q_, qd_;    ///< the planned end of the last planned phase
+  Eigen::Vector4d q_sensed_;  ///< the simulated arm at the last frame (the accuracy's near field)
+  size_t next_ = 0;
+  bool failed_ = false;
+  Trajectory joined_;
+  InLoopMapping mapping_;
+};
+
+// The in-loop trial: phase 0 planned on the scan's map, then the execution, which asks for each
+// next phase as it reaches its start and fuses frames meanwhile. A phase that fails to plan
+// stops the run where the arm is: the trial is unsolved and, as a trial planned ahead that
+// failed, has no execution record. Returns the joined planned path.
+Trajectory run_in_loop(const Backhoe& robot, const Scene& scene, Planner& planner,
+                       const TaskSequencer& sequencer, PlanningWorld& world,
+                       const RunOptions& options, const fs::path& out_dir,
+                       std::chrono::steady_clock::time_point t_cycle, TrialResult* result) {
+  InLoopTrial loop(robot, scene, planner, sequencer, world, options, result);
+  std::optional<ExecutionLoop::Segment> first = loop.plan_next();
+  std::optional<ExecutionResult> executed;
+  if (first) {
+    const SimSettings sim = trial_sim_settings(options);
+    executed = execute(robot, scene, first->path, loop.execution_phases_ahead(first->path), sim,
+                       options.seed, &loop);
+  }
+  InLoopMapping mapping = loop.finish(out_dir);
+  mapping.wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cycle).count();
+  if (executed && result->solved) {
+    write_execution_files(out_dir, *executed);
+    TrialExecution execution =
+        trial_execution(*executed, trial_sim_settings(options), options.seed);
+    count_scan_in_cycle(result->perception->scan_time_s, &execution);
+    mapping.real_time_factor = mapping.wall_s > 0.0 ? execution.cycle_time_s / mapping.wall_s : 0.0;
+    spdlog::info(
+        "{} ({:.1f} s wall in all, {:.2f}x real time; {} in-loop frames, {:.3f} s of "
+        "perception)",
+        execution_summary_line(execution), mapping.wall_s, mapping.real_time_factor, mapping.frames,
+        mapping.time_s);
+    result->execution = execution;
+  }
+  result->perception->in_loop = mapping;
+  return loop.joined();
 }
 
 // report.md: the phase table and the totals, from the result.
@@ -505,6 +756,7 @@ TrialSummary run_trial(const RunOptions& options) {
 
   spdlog::info("trial: scene {} ({}), planner {}, seed {}", scene.name, scene.source_path,
                planner->name(), options.seed);
+  const auto t_cycle = std::chrono::steady_clock::now();
   const std::unique_ptr<PlanningWorld> world = make_planning_world(robot, scene, options, out_dir);
 
   TrialResult result;
@@ -528,16 +780,23 @@ TrialSummary run_trial(const RunOptions& options) {
   // What `execute --phases result.json` needs to rebuild the executed scene exactly.
   result.perturbation_spec = perturbation_to_json(options.perturbation);
 
-  const Trajectory joined =
-      plan_phases(robot, scene, *planner, sequencer, *world, options, &result);
+  Trajectory joined;
+  if (options.in_loop_hz > 0.0) {
+    joined =
+        run_in_loop(robot, scene, *planner, sequencer, *world, options, out_dir, t_cycle, &result);
+  } else {
+    joined = plan_phases(robot, scene, *planner, sequencer, *world, options, &result);
+  }
   // A scan before the task is part of the cycle the machine works (0 without one).
   if (result.solved && result.perception) result.cycle_time_s += result.perception->scan_time_s;
   if (!joined.empty()) {
     joined.write_csv((out_dir / "trajectory.csv").string(), joint_column_names());
     result.trajectory_file = "trajectory.csv";
   }
-  if (options.execute && result.solved && !joined.empty()) {
+  if (options.execute && result.solved && !joined.empty() && options.in_loop_hz <= 0.0) {
     result.execution = execute_trial(robot, scene, joined, result, options, out_dir);
+  }
+  if (result.execution) {
     result.executed_file = "executed.csv";
     result.particles_file = "particles.csv";
   }

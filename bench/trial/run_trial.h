@@ -19,6 +19,9 @@ constexpr double kMaxPhaseTimeLimitS = 3600.0;
 /// Above this many cells of a map backend's grid (the scene's bounds over the voxel size cubed)
 /// `run` refuses unless `force`: the distance field and the octree would need gigabytes.
 constexpr double kMaxMapCells = 5.0e7;
+/// The fastest sensor rate of perception in the loop (`run --in-loop-hz`) [Hz]: a frame every
+/// other step of the harness's 120 Hz physics.
+constexpr double kMaxInLoopHz = 60.0;
 
 /// Refuses (std::invalid_argument naming `flag`, the value, the scene's bounds and the cell
 /// count) a map of `scene` at `resolution_m` whose grid over the scene's bounds would have more
@@ -78,6 +81,14 @@ struct RunOptions {
   /// the planned and the executed cycle time (the machine spends it before the task).
   double scan_sweep_deg = 0.0;
   int scan_frames = 12;
+  /// Perceived maps, executed trials: perception in the loop. Each phase is planned when it
+  /// starts, on the map as it stands then, and executed in the one Bullet simulation (planned
+  /// from the previous phase's planned end, which the reference passes through); while a phase
+  /// executes the rig takes a frame every 1 / in_loop_hz s of trajectory time at the simulated
+  /// arm's joint state, self-filtered there and fused into the scan's OctoMap (noise from
+  /// derive_seed(seed, "perception.loop.<n>")). result.json records perception.in_loop. 0: off
+  /// (plan every phase first, then execute the joined path).
+  double in_loop_hz = 0.0;
   /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;
   /// the sampled offsets are recorded in result.json ("perturbation").
   PerturbationSpec perturbation;

@@ -236,9 +236,53 @@ void perception_fields(P& p, Visit&& visit) {
   visit("warnings", p.warnings);
 }
 
+template <typename M, typename Visit>
+void map_state_fields(M& m, Visit&& visit) {
+  visit("phase", m.phase);
+  visit("frames", m.frames);
+  visit("occupied_voxels", m.occupied_voxels);
+  visit("map_iou", m.map_iou);
+  visit("precision", m.precision);
+  visit("recall", m.recall);
+}
+
+template <typename L, typename Visit>
+void in_loop_fields(L& l, Visit&& visit) {
+  visit("frame_hz", l.frame_hz);
+  visit("frames", l.frames);
+  visit("time_s", l.time_s);
+  visit("sensor_sim_s", l.sensor_sim_s);
+  visit("map_update_s", l.map_update_s);
+  visit("arm_cleared_voxels", l.arm_cleared_voxels);
+  visit("wall_s", l.wall_s);
+  visit("real_time_factor", l.real_time_factor);
+}
+
+json map_state_to_json(const MapState& m) {
+  json j = json::object();
+  map_state_fields(m, Writer(&j));
+  return j;
+}
+
+MapState map_state_from_json(const json& j, const std::string& where) {
+  const Reader r(j, where);
+  MapState m;
+  map_state_fields(m, [&r](const char* key, auto& field) { r.get(key, &field); });
+  return m;
+}
+
 json perception_to_json(const PerceptionResult& p) {
   json j = json::object();
   perception_fields(p, Writer(&j));
+  if (p.in_loop) {  // only in-loop runs have the key
+    json l = json::object();
+    in_loop_fields(*p.in_loop, Writer(&l));
+    json phases = json::array();
+    for (const MapState& m : p.in_loop->phases) phases.push_back(map_state_to_json(m));
+    l["phases"] = phases;
+    l["end"] = map_state_to_json(p.in_loop->end);
+    j["in_loop"] = l;
+  }
   return j;
 }
 
@@ -246,6 +290,21 @@ PerceptionResult perception_from_json(const json& j, const std::string& where) {
   const Reader r(j, where);
   PerceptionResult p;
   perception_fields(p, [&r](const char* key, auto& field) { r.get(key, &field); });
+  if (r.has("in_loop")) {
+    const Reader l(r.at("in_loop"), r.where("in_loop"));
+    InLoopMapping m;
+    in_loop_fields(m, [&l](const char* key, auto& field) { l.get(key, &field); });
+    if (l.has("phases")) {
+      const json& list = l.at("phases");
+      if (!list.is_array()) throw std::invalid_argument(l.where("phases") + ": expected a list");
+      for (size_t i = 0; i < list.size(); ++i) {
+        m.phases.push_back(
+            map_state_from_json(list[i], l.where("phases[" + std::to_string(i) + "]")));
+      }
+    }
+    if (l.has("end")) m.end = map_state_from_json(l.at("end"), l.where("end"));
+    p.in_loop = m;
+  }
   return p;
 }
 

@@ -90,6 +90,35 @@ struct PhaseResult {
   double max_band_violation_rad = 0.0;
 };
 
+/// The perceived map as it stood at one instant of an in-loop run (InLoopMapping).
+struct MapState {
+  std::string phase;  ///< the phase planned on it; empty for the map at the end of the run
+  int frames = 0;     ///< frames fused into it so far, the scan's included
+  uint64_t occupied_voxels = 0;
+  double map_iou = 0.0, precision = 0.0, recall = 0.0;  ///< against the ground truth
+};
+
+/// Perception in the loop (`run --in-loop-hz`): frames taken while the arm works, at the sensor
+/// rate from the simulated arm's joint states, fused into the scan's map; each phase planned on
+/// the map as it stood when the phase started.
+struct InLoopMapping {
+  double frame_hz = 0.0;      ///< sensor rate [Hz] of trajectory time
+  int frames = 0;             ///< frames fused while the arm worked (the scan's not counted)
+  double time_s = 0.0;        ///< the pipeline's CPU time over them, arm clearing included [s]
+  double sensor_sim_s = 0.0;  ///< simulating the rig for them (ray casting): not the robot's [s]
+  double map_update_s = 0.0;  ///< the planning world rebuilt from the octree at each phase [s]
+  /// Voxels freed because the arm filled them (MapFusion::clear_arm: at every frame and at each
+  /// phase's start), counted each time.
+  uint64_t arm_cleared_voxels = 0;
+  std::vector<MapState> phases;  ///< the map each planned phase was planned on, in order
+  MapState end;                  ///< the map at the end of the run
+  /// The whole cycle computed, start to end: the scan's perception, every phase's planning,
+  /// the Bullet execution and the in-loop frames [s wall]; and the executed cycle time
+  /// (scan included) over it (above 1: faster than real time).
+  double wall_s = 0.0;
+  double real_time_factor = 0.0;
+};
+
 /// The perceived map the planners planned on (map source "perceived").
 struct PerceptionResult {
   double time_s = 0.0;  ///< the pipeline's CPU time over every frame [s]
@@ -100,6 +129,9 @@ struct PerceptionResult {
   /// the time the machine takes to make the sweep (0 for one frame) [s].
   int scan_frames = 1;
   double scan_time_s = 0.0;
+  /// In-loop runs only: the frames fused while the arm worked (the fields above are the map
+  /// after the scan, which the first phase is planned on).
+  std::optional<InLoopMapping> in_loop;
 };
 
 /// A contact of the arm seen by the Bullet harness (core/sim's SimContact).

@@ -453,6 +453,24 @@ std::vector<VoxelKey> PerceptionMap::occupied_keys() const {
   return keys;
 }
 
+size_t PerceptionMap::clear_occupied(const std::function<bool(const Eigen::Vector3d&)>& taken) {
+  const double res = tree_->getResolution();
+  std::vector<octomap::OcTreeKey> cleared;
+  for (const VoxelKey& k : occupied_keys()) {
+    const Eigen::Vector3d c = voxel_center(k, res);
+    if (!taken(c)) continue;
+    octomap::OcTreeKey key;
+    if (tree_->coordToKeyChecked(octomap::point3d(c.x(), c.y(), c.z()), key)) {
+      cleared.push_back(key);
+    }
+  }
+  for (const octomap::OcTreeKey& key : cleared) {
+    tree_->setNodeValue(key, tree_->getClampingThresMinLog(), /*lazy_eval=*/true);
+  }
+  if (!cleared.empty()) tree_->updateInnerOccupancy();
+  return cleared.size();
+}
+
 size_t PerceptionMap::num_leaf_nodes() const { return tree_->getNumLeafNodes(); }
 double PerceptionMap::resolution_m() const { return tree_->getResolution(); }
 

@@ -6,6 +6,7 @@
 /// sensor's origin, so free, occupied and unknown space are all modelled. The map is the
 /// collision map the planners use, saved as a pruned binary .bt.
 #include <Eigen/Geometry>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -106,6 +107,10 @@ class PerceptionMap {
   static PerceptionMap read_bt(const std::string& path, const MapSettings& settings = {});
   /// The OctoMap tree itself, for consumers that link OctoMap (FCL's OcTree collision backend).
   const octomap::OcTree& octree() const { return *tree_; }
+  /// Marks free every occupied voxel (at the map resolution, pruned nodes split) whose centre
+  /// `taken` says something else fills, at the clamping minimum of the log-odds: what MoveIt's
+  /// occupancy map updater does with the cells of the robot's own model. Returns how many.
+  size_t clear_occupied(const std::function<bool(const Eigen::Vector3d&)>& taken);
 
  private:
   InsertStats insert_leaves(const SensorCloud& cloud);

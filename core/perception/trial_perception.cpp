@@ -35,32 +35,64 @@ PerceivedMap TrialPerception::perceive(const Eigen::Vector4d& q, uint64_t seed,
 PerceivedMap TrialPerception::perceive_scan(const std::vector<Eigen::Vector4d>& qs, uint64_t seed,
                                             const SensorFaults& faults) const {
   if (qs.empty()) throw std::invalid_argument("perceive_scan: no scan pose");
-  set_stereo_threads(1);
-  PerceivedMap out;
-  PerceptionPipeline pipeline(robot_, scene_.robot.X_WB, settings_);
+  MapFusion fusion(*this);
   for (size_t i = 0; i < qs.size(); ++i) {
-    const uint64_t frame_seed = derive_seed(
-        seed, i == 0 ? std::string("perception") : "perception.scan." + std::to_string(i));
-    const auto t_sim = std::chrono::steady_clock::now();
-    SensorFrame frame = sim_.simulate(qs[i], frame_seed);
-    inject_faults(frame, faults, frame_seed);
-    out.simulation_s += seconds_since(t_sim);
-    const FrameResult r = pipeline.process(frame);
-    out.perception_s += r.times.total_s;
-    out.map_points += total_points(r.filtered);
-    out.warnings.insert(out.warnings.end(), r.warnings.begin(), r.warnings.end());
+    fusion.add_frame(qs[i],
+                     derive_seed(seed, i == 0 ? std::string("perception")
+                                              : "perception.scan." + std::to_string(i)),
+                     faults);
   }
-  const Eigen::Vector4d& q = qs.back();
-  Eigen::Vector3d near_center = scene_.robot.X_WB.translation();
+  return fusion.finish(qs.back());
+}
+
+MapFusion::MapFusion(const TrialPerception& rig)
+    : rig_(rig),
+      pipeline_(rig.robot_, rig.scene_.robot.X_WB, rig.settings_),
+      arm_(rig.robot_, rig.scene_.robot.X_WB, rig.settings_.self_padding_m) {
+  set_stereo_threads(1);
+}
+
+void MapFusion::add_frame(const Eigen::Vector4d& q, uint64_t frame_seed,
+                          const SensorFaults& faults) {
+  const auto t_sim = std::chrono::steady_clock::now();
+  SensorFrame frame = rig_.sim_.simulate(q, frame_seed);
+  inject_faults(frame, faults, frame_seed);
+  simulation_s_ += seconds_since(t_sim);
+  const FrameResult r = pipeline_.process(frame);
+  perception_s_ += r.times.total_s;
+  map_points_ += total_points(r.filtered);
+  warnings_.insert(warnings_.end(), r.warnings.begin(), r.warnings.end());
+  ++frames_;
+}
+
+size_t MapFusion::clear_arm(const Eigen::Vector4d& q) {
+  arm_.set_state(q);
+  return pipeline_.map().clear_occupied(
+      [this](const Eigen::Vector3d& p_W) { return arm_.on_robot(p_W.cast<float>()); });
+}
+
+MapAccuracy MapFusion::accuracy(const Eigen::Vector4d& q) const {
+  const Scene& scene = rig_.scene_;
+  Eigen::Vector3d near_center = scene.robot.X_WB.translation();
   double near_radius = 0.0;
-  if (scene_.sensors.stereo) {
+  if (scene.sensors.stereo) {
     near_center =
-        sensor_pose(robot_, scene_.robot.X_WB, q, scene_.sensors.stereo->X_US).translation();
-    near_radius = scene_.sensors.stereo->max_range_m;
+        sensor_pose(rig_.robot_, scene.robot.X_WB, q, scene.sensors.stereo->X_US).translation();
+    near_radius = scene.sensors.stereo->max_range_m;
   }
-  out.accuracy =
-      evaluate_map(pipeline.map(), truth_, near_center, near_radius, robot_, scene_.robot.X_WB, q);
-  out.map = std::move(pipeline.map());
+  return evaluate_map(pipeline_.map(), rig_.truth_, near_center, near_radius, rig_.robot_,
+                      scene.robot.X_WB, q);
+}
+
+PerceivedMap MapFusion::finish(const Eigen::Vector4d& q) {
+  PerceivedMap out;
+  out.simulation_s = simulation_s_;
+  out.perception_s = perception_s_;
+  out.map_points = map_points_;
+  out.warnings = std::move(warnings_);
+  out.accuracy = accuracy(q);
+  out.map = std::move(pipeline_.map());
+  warnings_.clear();
   return out;
 }
 

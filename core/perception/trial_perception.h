@@ -53,11 +53,49 @@ class TrialPerception {
   const PerceptionSettings& settings() const { return settings_; }
 
  private:
+  friend class MapFusion;
   const Scene& scene_;
   const Backhoe& robot_;
   PerceptionSettings settings_;
   SensorSimulator sim_;
   std::vector<VoxelKey> truth_;
+};
+
+/// A map fused frame by frame over a trial (what perceive_scan does in one call, kept open): the
+/// scan before the task, then the frames the rig takes while the arm works, each rendered and
+/// self-filtered at the joint state it was taken at, into the same OctoMap. Keeps a reference to
+/// `rig`, which must outlive it. Block matching runs on one thread.
+class MapFusion {
+ public:
+  explicit MapFusion(const TrialPerception& rig);
+  /// One frame of the rig at joint state q, its sensor noise (and faults) from `frame_seed`.
+  void add_frame(const Eigen::Vector4d& q, uint64_t frame_seed, const SensorFaults& faults = {});
+  /// Frees the map's voxels the arm fills at joint state q (its collision shapes grown by the
+  /// self filter's padding): the arm is there, so nothing else is. A frame's self filter drops the
+  /// points on the arm, but the arm hides what is behind it, so no ray clears the voxels it has
+  /// moved into since they were seen (the soil it dug, a surface it passed close to). Returns
+  /// how many were cleared.
+  size_t clear_arm(const Eigen::Vector4d& q);
+  int frames() const { return frames_; }
+  const PerceptionMap& map() const { return pipeline_.map(); }
+  /// The map as it stands against the ground truth, its near field the stereo camera's range at
+  /// q (the arm at q is what the robot-leak count looks for).
+  MapAccuracy accuracy(const Eigen::Vector4d& q) const;
+  double perception_s() const { return perception_s_; }  ///< the pipeline, over every frame [s]
+  double simulation_s() const { return simulation_s_; }  ///< the sensor simulation [s]
+  size_t map_points() const { return map_points_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  /// The map and its accuracy at q (as perceive_scan returns them); the fusion is left empty.
+  PerceivedMap finish(const Eigen::Vector4d& q);
+
+ private:
+  const TrialPerception& rig_;
+  PerceptionPipeline pipeline_;
+  SelfFilter arm_;
+  int frames_ = 0;
+  double perception_s_ = 0.0, simulation_s_ = 0.0;
+  size_t map_points_ = 0;
+  std::vector<std::string> warnings_;
 };
 
 /// The joint states of a swing sweep from q0, as a machine scans its site before it works: the

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <optional>
 
@@ -103,8 +105,9 @@ class ExecutionRun {
  public:
   ExecutionRun(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
-               uint64_t seed, std::chrono::steady_clock::time_point wall_start)
+               uint64_t seed, std::chrono::steady_clock::time_point wall_start, ExecutionLoop* loop)
       : wall_start_(wall_start),
+        loop_(loop),
         robot_(robot),
         settings_(settings),
         seed_(seed),
@@ -122,13 +125,14 @@ class ExecutionRun {
     for (const ExecutionPhase& p : phases_) {
       if (p.loaded && !first_loaded_ && !dig_phase_) first_loaded_ = &p;
       if (p.kind == PhaseKind::kDump) {
-        dump_start_ = std::min(dump_start_, p.t_start_s);
         if (!target_set) world_.set_delivery_target(p.deliver_to);  // the first dump's
         target_set = true;
       }
     }
+    update_dump_start();
     next_record_t_ = ref_.start_time();
     next_clearance_t_ = ref_.start_time();
+    next_frame_t_ = ref_.start_time();
   }
 
   ExecutionResult run() {
@@ -180,6 +184,34 @@ class ExecutionRun {
     SimSettings s = settings;
     if (!dig) s.soil.start = SoilStart::kFilled;
     return s;
+  }
+
+  void update_dump_start() {
+    dump_start_ = std::numeric_limits<double>::infinity();
+    for (const ExecutionPhase& p : phases_) {
+      if (p.kind == PhaseKind::kDump) dump_start_ = std::min(dump_start_, p.t_start_s);
+    }
+  }
+
+  /// The loop's next segment appended to the reference, its phase timed from it; false when the
+  /// reference is complete.
+  bool extend_reference(double t) {
+    std::optional<ExecutionLoop::Segment> next = loop_->next_segment(t, world_.q(), world_.qd());
+    if (!next || next->path.empty()) return false;
+    if (next->phase >= phases_.size()) {  // a broken caller: no such phase
+      std::fprintf(stderr, "execute: the loop's segment names phase %zu of %zu\n", next->phase,
+                   phases_.size());
+      std::abort();
+    }
+    ExecutionPhase& phase = phases_[next->phase];
+    const Trajectory segment =
+        validate_trajectory(robot_, next->path, "segment of phase " + phase.name);
+    const double t_start = ref_.end_time();
+    ref_.append(segment);
+    phase.t_start_s = t_start;
+    phase.t_end_s = ref_.end_time();
+    update_dump_start();
+    return true;
   }
 
   void evaluate(double t, Eigen::Vector4d* q, Eigen::Vector4d* qd,
@@ -366,17 +398,29 @@ class ExecutionRun {
   /// The trajectory, then holding the final reference until the arm settles: the cycle time.
   void follow_trajectory() {
     double t = ref_.start_time();
-    const int64_t traj_steps = static_cast<int64_t>(std::ceil(ref_.duration() / dt_));
+    int64_t traj_steps = static_cast<int64_t>(std::ceil(ref_.duration() / dt_));
     const int64_t settle_max = static_cast<int64_t>(std::ceil(settings_.max_settle_s / dt_));
     double settled_at = std::numeric_limits<double>::quiet_NaN();
+    bool growing = loop_ != nullptr;
+    const double frame_period = loop_ ? loop_->frame_period_s() : 0.0;
     for (int64_t k = 0; k <= traj_steps + settle_max; ++k) {
       t = ref_.start_time() + static_cast<double>(k) * dt_;
+      // The next segment is asked for before the step would evaluate the reference at or past
+      // its end (where the velocity reference is zero), so the steps see the joined reference.
+      while (growing && t + dt_ >= ref_.end_time()) {
+        growing = extend_reference(t);
+        traj_steps = static_cast<int64_t>(std::ceil(ref_.duration() / dt_));
+      }
       if (!filled_ && first_loaded_ && t + 1e-9 >= first_loaded_->t_start_s) fill(t);
       const ExecutionPhase* phase = phase_at(phases_, t);
       world_.set_bucket_terrain_collision(!phase->bucket_terrain_allowed);
       world_.set_soil_cutting(dig_phase_ && phase->bucket_terrain_allowed);
       evaluate(t + dt_, &q_ref_, &qd_ref_, &qdd_ref_);
       step_arm(q_ref_, qd_ref_, qdd_ref_, t + dt_, true);
+      if (frame_period > 0.0 && k < traj_steps && t + dt_ + 1e-12 >= next_frame_t_) {
+        loop_->on_frame(t + dt_, world_.q(), world_.qd());
+        next_frame_t_ += frame_period;
+      }
       if (dig_phase_ && !scored_ && t + dt_ + 1e-9 >= dig_phase_->t_end_s) score_scoop(t + dt_);
       if (filled_) {
         classify(t + dt_);
@@ -505,6 +549,7 @@ class ExecutionRun {
   }
 
   std::chrono::steady_clock::time_point wall_start_;
+  ExecutionLoop* loop_;
   const Backhoe& robot_;
   const SimSettings& settings_;
   uint64_t seed_;
@@ -532,6 +577,7 @@ class ExecutionRun {
   std::vector<bool> tracked_;
   double next_record_t_ = 0.0;
   double next_clearance_t_ = 0.0;
+  double next_frame_t_ = 0.0;
   double sq_err_sum_ = 0.0;
   int64_t err_samples_ = 0;
   /// (link, body) -> (index into report.contacts, last time seen [s])
@@ -547,9 +593,9 @@ class ExecutionRun {
 
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
-                        uint64_t seed) {
+                        uint64_t seed, ExecutionLoop* loop) {
   const auto wall_start = std::chrono::steady_clock::now();
-  return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start).run();
+  return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start, loop).run();
 }
 
 }  // namespace backhoe

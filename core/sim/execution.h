@@ -439,6 +439,30 @@ class SimWorld {
 /// anchored on ("spoil.top" -> "spoil"), or "" (the truck, if any) for any other anchor.
 std::string delivery_target(const Scene& scene, const PhaseSpec& phase);
 
+/// Perception and planning in the loop: what execute() calls while the arm moves, so a trial can
+/// sense the site from the simulated arm's joint states and plan each phase when it starts, on
+/// the one simulation (the world, the soil and the controller's state carry on across phases).
+class ExecutionLoop {
+ public:
+  virtual ~ExecutionLoop() = default;
+  /// Period of on_frame in trajectory time [s]; 0 or less: no frames.
+  virtual double frame_period_s() const = 0;
+  /// After the physics step that reaches trajectory time t_s (one call per period, from the first
+  /// step on, while the reference lasts), with the simulated joint state [rad, rad/s].
+  virtual void on_frame(double t_s, const Eigen::Vector4d& q, const Eigen::Vector4d& qd) = 0;
+  /// Called once when the next step would reach the end of the reference (at trajectory time
+  /// t_s, with the simulated joint state): returns the next segment, appended to the reference as
+  /// Trajectory::append does (so its first sample is the reference's end), and the index into
+  /// execute()'s phases of the phase it is, whose times are set from it. std::nullopt: the
+  /// reference is complete; the arm holds its end and the run is scored.
+  struct Segment {
+    Trajectory path;
+    size_t phase = 0;
+  };
+  virtual std::optional<Segment> next_segment(double t_s, const Eigen::Vector4d& q,
+                                              const Eigen::Vector4d& qd) = 0;
+};
+
 /// Executes `trajectory` (validated first, see validate_trajectory) on `scene` with `robot`.
 /// Without phases, the whole trajectory is one loaded carry without a band. With a loaded phase,
 /// the bucket is filled at the start of the first loaded phase and the soil settles first. A dig
@@ -446,8 +470,13 @@ std::string delivery_target(const Scene& scene, const PhaseSpec& phase);
 /// at the dig sites, cuts in the dig phases, counts the particles in the bucket at the end of
 /// the first dig phase (fill_factor) and scores spill and delivery of those. Same inputs and
 /// seed give the same report.
+///
+/// With `loop`, the reference grows while it is executed (ExecutionLoop::next_segment): phases
+/// not yet planned carry t_start_s = t_end_s = infinity (never active) until their segment
+/// arrives. A loop that hands over the segments of a trajectory one phase at a time gives the
+/// report of executing that trajectory whole.
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases, const SimSettings& settings,
-                        uint64_t seed);
+                        uint64_t seed, ExecutionLoop* loop = nullptr);
 
 }  // namespace backhoe

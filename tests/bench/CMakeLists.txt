@@ -24,6 +24,11 @@ backhoe_add_test(bench_determinism_test SOURCES determinism_test.cpp
 target_compile_definitions(bench_determinism_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_determinism_test backhoe-bench)
+# Perception in the loop: the map grows over the operation, each phase planned on it (issue 20).
+backhoe_add_test(bench_in_loop_test SOURCES in_loop_test.cpp DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_in_loop_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_in_loop_test backhoe-bench)
 # Unwritable and full output folders: clear errors, the earlier results.db intact (issue 10).
 backhoe_add_test(bench_output_faults_test SOURCES output_faults_test.cpp DEPS SQLite::SQLite3)
 target_compile_definitions(bench_output_faults_test PRIVATE

@@ -127,6 +127,42 @@ TEST_F(ExperimentBudget, AScanBeforeTheTaskIsACollisionSettingOfAPerceivedMap) {
               HasSubstr("sweep"));
 }
 
+TEST_F(ExperimentBudget, PerceptionInTheLoopIsACollisionSettingOfAPerceivedMap) {
+  const ExperimentSpec spec = load(
+      "collision: [{backend: octree, map: perceived, resolution: 0.1,\n"
+      "             scan: {sweep_deg: 180, frames: 12}},\n"
+      "            {backend: octree, map: perceived, resolution: 0.1,\n"
+      "             scan: {sweep_deg: 180, frames: 12}, in_loop: {hz: 2}}]");
+  ASSERT_EQ(spec.collision.size(), 2u);
+  EXPECT_EQ(spec.collision[0].label(), "octree-perceived-0.1-scan180x12");
+  EXPECT_EQ(spec.collision[1].label(), "octree-perceived-0.1-scan180x12-loop2hz");
+  EXPECT_DOUBLE_EQ(spec.collision[1].in_loop_hz, 2.0);
+  const nlohmann::json identity = experiment_identity(spec);
+  EXPECT_FALSE(identity["collision"][0].contains("in_loop"));  // older identities unchanged
+  EXPECT_EQ(identity["collision"][1]["in_loop"]["hz"], 2.0);
+  const auto message = [&](const std::string& line) {
+    try {
+      load(line);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("collision: [{backend: octree, map: oracle, in_loop: {hz: 2}}]"),
+              HasSubstr("in_loop: frames in the loop update a perceived map"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {hz: 0}}]"),
+              HasSubstr("in_loop: hz 0, expected more than 0 and at most 60"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {hz: 500}}]"),
+              HasSubstr("in_loop: hz 500"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {rate: 2}}]"),
+              HasSubstr("rate"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {}}]"),
+              HasSubstr("in_loop: hz missing"));
+  EXPECT_THAT(
+      message("execute: false\ncollision: [{backend: octree, map: perceived, in_loop: {hz: 2}}]"),
+      HasSubstr("in_loop with execute: false"));
+}
+
 // A run of paper.yaml's shape (3 scenes x 12 planners x 20 seeds) whose planners differ 60-fold
 // in trial duration, slowest first in the expansion (as the DMP is), with a seeded +-30 %
 // spread per trial; two jobs, list-scheduled in launch order.

@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
+#include <optional>
 
 #include "core/scene/scene.h"
 #include "core/sim/execution.h"
@@ -604,6 +607,110 @@ TEST(Execute, SameSeedSameReport) {
   EXPECT_EQ(a.particle_count, b.particle_count);
   EXPECT_EQ(a.contacts.size(), b.contacts.size());
   EXPECT_EQ(a.steps, b.steps);
+}
+
+// Hands over the segments after the first one at a time and records the frames it is given.
+class SegmentFeed final : public ExecutionLoop {
+ public:
+  SegmentFeed(std::vector<Trajectory> rest, double period_s)
+      : rest_(std::move(rest)), period_s_(period_s) {}
+  double frame_period_s() const override { return period_s_; }
+  void on_frame(double t_s, const Eigen::Vector4d& q, const Eigen::Vector4d& /*qd*/) override {
+    frame_t.push_back(t_s);
+    frame_q.push_back(q);
+  }
+  std::optional<Segment> next_segment(double t_s, const Eigen::Vector4d& /*q*/,
+                                      const Eigen::Vector4d& /*qd*/) override {
+    asked_t.push_back(t_s);
+    if (next_ >= rest_.size()) return std::nullopt;
+    const size_t i = next_++;
+    return Segment{rest_[i], i + 1};
+  }
+  std::vector<double> frame_t, asked_t;
+  std::vector<Eigen::Vector4d> frame_q;
+
+ private:
+  std::vector<Trajectory> rest_;
+  double period_s_;
+  size_t next_ = 0;
+};
+
+// The one simulation carries on across phases: a carry, a swing and a dump handed over one at a
+// time as the arm reaches each start give the report, the executed joints and the particles of
+// executing the joined trajectory whole; the frames come at the sensor rate with the simulated
+// (not the reference) joint state.
+TEST(Execute, PhasesHandedOverInTheLoopGiveTheWholeTrajectorysRun) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const std::vector<Trajectory> segments = {
+      moves({deg(0, 30, 90, 30), deg(-20, 35, 85, 25)}, {2.0}),
+      moves({deg(-20, 35, 85, 25), deg(-40, 35, 85, 25)}, {2.0}),
+      moves({deg(-40, 35, 85, 25), deg(-40, 30, 50, -60)}, {3.0})};
+  Trajectory joined;
+  std::vector<ExecutionPhase> phases;
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const double t0 = joined.empty() ? 0.0 : joined.end_time();
+    joined.append(segments[i]);
+    ExecutionPhase p;
+    p.name = "phase" + std::to_string(i);
+    p.kind = i + 1 == segments.size() ? PhaseKind::kDump : PhaseKind::kCarry;
+    p.loaded = true;
+    p.t_start_s = t0;
+    p.t_end_s = joined.end_time();
+    phases.push_back(p);
+  }
+  const ExecutionResult whole = execute(robot, scene, joined, phases, SimSettings{}, 9);
+
+  std::vector<ExecutionPhase> ahead = phases;
+  for (size_t i = 1; i < ahead.size(); ++i) {
+    ahead[i].t_start_s = ahead[i].t_end_s = std::numeric_limits<double>::infinity();
+  }
+  SegmentFeed feed({segments[1], segments[2]}, 0.5);
+  const ExecutionResult looped = execute(robot, scene, segments[0], ahead, SimSettings{}, 9, &feed);
+
+  const ExecutionReport& a = whole.report;
+  const ExecutionReport& b = looped.report;
+  EXPECT_GT(a.particle_count, 0);
+  EXPECT_EQ(a.particle_count, b.particle_count);
+  EXPECT_EQ(a.spill_fraction, b.spill_fraction);
+  EXPECT_EQ(a.delivered_fraction, b.delivered_fraction);
+  EXPECT_EQ(a.tracking_rms_rad, b.tracking_rms_rad);
+  EXPECT_EQ(a.tracking_max_rad, b.tracking_max_rad);
+  EXPECT_EQ(a.energy_j, b.energy_j);
+  EXPECT_EQ(a.cycle_time_s, b.cycle_time_s);
+  EXPECT_EQ(a.min_clearance_m, b.min_clearance_m);
+  EXPECT_EQ(a.contacts.size(), b.contacts.size());
+  EXPECT_EQ(a.steps, b.steps);
+  EXPECT_EQ(a.failure, b.failure);
+  ASSERT_EQ(whole.executed.size(), looped.executed.size());
+  EXPECT_EQ(whole.executed.ys(), looped.executed.ys());
+  ASSERT_EQ(whole.particles.size(), looped.particles.size());
+  EXPECT_EQ(whole.particles.back().p_W, looped.particles.back().p_W);
+
+  // Asked at each segment's end (within a step), then once more to hear that it is complete.
+  ASSERT_EQ(feed.asked_t.size(), 3u);
+  const double dt = SimSettings{}.time_step_s;
+  EXPECT_NEAR(feed.asked_t[0], phases[0].t_end_s, 1.5 * dt);
+  EXPECT_NEAR(feed.asked_t[1], phases[1].t_end_s, 1.5 * dt);
+  EXPECT_NEAR(feed.asked_t[2], phases[2].t_end_s, 1.5 * dt);
+  // A frame every 0.5 s of the 7 s reference, the first at the first step.
+  ASSERT_EQ(feed.frame_t.size(), 15u);
+  EXPECT_NEAR(feed.frame_t[0], dt, 1e-9);
+  double max_lag = 0.0;
+  for (size_t f = 0; f < feed.frame_t.size(); ++f) {
+    if (f > 0) {
+      EXPECT_NEAR(feed.frame_t[f] - feed.frame_t[f - 1], 0.5, 1.5 * dt);  // the next step on
+    }
+    // The simulated joints at that instant: the executed record's sample, not the reference.
+    const Eigen::VectorXd& ts = looped.executed.ts();
+    const auto at = std::find(ts.data(), ts.data() + ts.size(), feed.frame_t[f]) - ts.data();
+    ASSERT_LT(at, ts.size()) << "frame " << f << " at t " << feed.frame_t[f];
+    EXPECT_EQ(Eigen::Vector4d(looped.executed.ys().row(at).transpose()), feed.frame_q[f]);
+    Eigen::VectorXd ref;
+    joined.evaluate(feed.frame_t[f], &ref);
+    max_lag = std::max(max_lag, (ref - feed.frame_q[f]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(max_lag, 0.0);
 }
 
 TEST(Validate, RejectsWrongRobotLimitsAndRates) {
