@@ -58,6 +58,9 @@ class RunCommand final : public Command {
                     "Perceived maps: perception in the loop, frames per second of execution fused "
                     "into the map from the simulated arm's joint states; each phase is planned "
                     "when it starts on the map as it stands (0: off, plan every phase first)");
+    run->add_flag("--monitor", o.monitor,
+                  "With --in-loop-hz: check the executing phase's remaining path on the map at "
+                  "every frame; where it has become invalid, stop and replan the phase");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "
                     "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");

@@ -79,6 +79,7 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
     }
     if (t.collision.in_loop_hz > 0.0) {
       args.insert(args.end(), {"--in-loop-hz", number_text(t.collision.in_loop_hz)});
+      if (t.collision.monitor) args.push_back("--monitor");
     }
   }
   if (!spec.task.empty()) args.insert(args.end(), {"--task", spec.task});
@@ -307,7 +308,10 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
             {"wall_limit_s", spec.resolved_wall_s()},
             {"perturbation", perturbation_to_json(spec.perturbation)},
             {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>")}};
-  if (t.collision.in_loop_hz > 0.0) j["in_loop_hz"] = t.collision.in_loop_hz;  // only where given
+  if (t.collision.in_loop_hz > 0.0) {  // only where given
+    j["in_loop_hz"] = t.collision.in_loop_hz;
+    j["monitor"] = t.collision.monitor;
+  }
   write_json_atomically(dir / "trial.json", j);
 }
 

@@ -108,7 +108,9 @@ std::string CollisionSetting::label() const {
   const std::string scan = scan_sweep_deg > 0.0 ? "-scan" + number_text(scan_sweep_deg) + "x" +
                                                       std::to_string(scan_frames)
                                                 : "";
-  const std::string loop = in_loop_hz > 0.0 ? "-loop" + number_text(in_loop_hz) + "hz" : "";
+  const std::string loop =
+      in_loop_hz > 0.0 ? "-loop" + number_text(in_loop_hz) + "hz" + (monitor ? "-monitor" : "")
+                       : "";
   return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan +
          loop;
 }
@@ -223,8 +225,8 @@ void read_scan(const std::string& path, const YAML::Node& n, CollisionSetting* s
 
 // A collision setting's `in_loop: {hz: H}`: perception in the loop, only for a perceived map.
 void read_in_loop(const std::string& path, const YAML::Node& n, CollisionSetting* setting) {
-  if (!n.IsMap()) fail(path, n, "in_loop: expected {hz: FRAMES_PER_SECOND}");
-  check_keys(path, n, {"hz"}, "in_loop");
+  if (!n.IsMap()) fail(path, n, "in_loop: expected {hz: FRAMES_PER_SECOND, monitor: BOOL}");
+  check_keys(path, n, {"hz", "monitor"}, "in_loop");
   if (setting->map_source != MapSource::kPerceived) {
     fail(path, n, "in_loop: frames in the loop update a perceived map: needs map: perceived");
   }
@@ -235,6 +237,7 @@ void read_in_loop(const std::string& path, const YAML::Node& n, CollisionSetting
          "in_loop: hz " + number_text(setting->in_loop_hz) + ", expected more than 0 and at most " +
              number_text(kMaxInLoopHz) + " frames per second (leave in_loop out for none)");
   }
+  if (n["monitor"]) setting->monitor = as<bool>(path, n["monitor"], "monitor", "true or false");
 }
 
 void read_collision(const std::string& path, const YAML::Node& root, ExperimentSpec* out) {
@@ -570,7 +573,10 @@ json experiment_identity(const ExperimentSpec& spec) {
     if (c.scan_sweep_deg > 0.0) {
       collision.back()["scan"] = {{"sweep_deg", c.scan_sweep_deg}, {"frames", c.scan_frames}};
     }
-    if (c.in_loop_hz > 0.0) collision.back()["in_loop"] = {{"hz", c.in_loop_hz}};
+    if (c.in_loop_hz > 0.0) {
+      collision.back()["in_loop"] = {{"hz", c.in_loop_hz}};
+      if (c.monitor) collision.back()["in_loop"]["monitor"] = true;
+    }
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.
   json seeds;

@@ -44,8 +44,11 @@ struct CollisionSetting {
   /// Perception in the loop (`run --in-loop-hz`): frames per second of execution fused into the
   /// perceived map, each phase planned on the map as it stands when it starts; 0: off.
   double in_loop_hz = 0.0;
+  /// With in_loop: execution monitoring (`run --monitor`): stop and replan a phase whose rest
+  /// has become invalid on the updated map.
+  bool monitor = false;
   /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12",
-  /// "octree-perceived-0.1-scan180x12-loop2hz", ...: used in trial ids
+  /// "octree-perceived-0.1-scan180x12-loop2hz", "...-loop2hz-monitor": used in trial ids
   /// and OMPL experiment names.
   std::string label() const;
 };

@@ -159,6 +159,11 @@ void validate_options(const RunOptions& options) {
         "--in-loop-hz without --map-source perceived: the in-loop frames update the perceived "
         "map");
   }
+  if (options.monitor && !(options.in_loop_hz > 0.0)) {
+    throw std::invalid_argument(
+        "--monitor without --in-loop-hz: the executing phase is checked on the map the in-loop "
+        "frames update");
+  }
   if (options.in_loop_hz > 0.0 && !options.execute) {
     throw std::invalid_argument(
         "--in-loop-hz with --no-execute: the in-loop frames are taken from the executed arm");
@@ -499,7 +504,8 @@ class InLoopTrial final : public ExecutionLoop {
 
   double frame_period_s() const override { return 1.0 / options_.in_loop_hz; }
 
-  void on_frame(double /*t_s*/, const Eigen::Vector4d& q, const Eigen::Vector4d& /*qd*/) override {
+  std::optional<Segment> on_frame(double t_s, const Eigen::Vector4d& q,
+                                  const Eigen::Vector4d& /*qd*/) override {
     MapFusion& fusion = world_.mapping->fusion;
     const double perception_before = fusion.perception_s();
     const double sim_before = fusion.simulation_s();
@@ -510,6 +516,8 @@ class InLoopTrial final : public ExecutionLoop {
     mapping_.sensor_sim_s += fusion.simulation_s() - sim_before;
     ++mapping_.frames;
     q_sensed_ = q;
+    if (!options_.monitor || failed_) return std::nullopt;
+    return monitor(t_s);
   }
 
   std::optional<Segment> next_segment(double /*t_s*/, const Eigen::Vector4d& q,
@@ -552,7 +560,10 @@ class InLoopTrial final : public ExecutionLoop {
     q_ = record.end_q;
     qd_ = path.yds().row(path.size() - 1).transpose();
     result_->phases.push_back(record);
+    current_start_t_ = joined_.empty() ? path.start_time() : joined_.end_time();
     joined_.append(path);
+    current_ = index;
+    current_path_ = path;
     return Segment{std::move(path), index};
   }
 
@@ -596,6 +607,110 @@ class InLoopTrial final : public ExecutionLoop {
     mapping_.time_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
+  // Execution monitoring: the rest of the executing phase checked on the map as it stands after
+  // the frame at trajectory time t_s. Where it has become invalid the arm stops (the reference
+  // decelerates along its tangent at the acceleration limits, all joints together) and the phase
+  // is replanned from the stop, at rest, on the current map; the returned segment (the stop and
+  // the new path) replaces the reference after t_s. A replan that fails leaves the stop and
+  // fails the phase (the trial is unsolved).
+  std::optional<Segment> monitor(double t_s) {
+    const std::vector<PhasePlan>& phases = sequencer_.phases();
+    const PhasePlan& phase = phases[current_];
+    const double phase_t = t_s - current_start_t_ + current_path_.start_time();
+    if (phase_t >= current_path_.end_time()) return std::nullopt;
+    update_map();
+    const Trajectory rest = current_path_.resample(options_.check_dt_s);
+    std::string reason;
+    double invalid_at = -1.0;
+    for (int i = 0; i < rest.size(); ++i) {
+      if (rest.ts()(i) < phase_t) continue;
+      const CollisionResult r = world_.planning().check(rest.ys().row(i).transpose(), phase.allow);
+      if (!r.valid) {
+        reason = r.reason;
+        invalid_at = rest.ts()(i);
+        break;
+      }
+    }
+    if (invalid_at < 0.0) return std::nullopt;
+    // The stop from the reference's state at t_s.
+    Eigen::VectorXd y, yd;
+    current_path_.evaluate(phase_t, &y, &yd);
+    const Eigen::Vector4d q0 = y, qd0 = yd;
+    const Eigen::Vector4d a = robot_.acceleration_limits(1.0);
+    double stop_s = 0.0;
+    for (int j = 0; j < kNumJoints; ++j) stop_s = std::max(stop_s, std::abs(qd0(j)) / a(j));
+    stop_s = std::max(stop_s, 0.05);
+    const int n = std::max(2, static_cast<int>(std::ceil(stop_s * 50.0)));
+    Eigen::VectorXd T(n + 1);
+    Eigen::MatrixXd Q(n + 1, kNumJoints), QD(n + 1, kNumJoints), QDD(n + 1, kNumJoints);
+    for (int i = 0; i <= n; ++i) {
+      const double tau = stop_s * i / n;
+      T(i) = tau;
+      Q.row(i) = (q0 + qd0 * tau - 0.5 * qd0 / stop_s * tau * tau).transpose();
+      QD.row(i) = (qd0 * (1.0 - tau / stop_s)).transpose();
+      QDD.row(i) = (-qd0 / stop_s).transpose();
+    }
+    const Trajectory stop(T, Q, QD, QDD, Trajectory::Space::kJoint);
+    const Eigen::Vector4d q_stop = Q.row(n).transpose();
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (q_stop(j) < robot_.limits()[j].lower_rad || q_stop(j) > robot_.limits()[j].upper_rad) {
+        spdlog::warn(
+            "monitor: phase {} invalid at {:.2f} s ({}), but its stop leaves the joint "
+            "limits: not stopped",
+            phase.spec.name, invalid_at, reason);
+        return std::nullopt;
+      }
+    }
+    ++mapping_.stops;
+    mapping_.stop_time_s += stop_s;
+    spdlog::info(
+        "monitor: phase {} invalid at {:.2f} s on the map of frame {} ({}): stop in "
+        "{:.2f} s at t {:.2f} s and replan",
+        phase.spec.name, invalid_at, mapping_.frames, reason, stop_s, t_s);
+    // The phase so far and the stop: what the phase's record scores with the new path.
+    Trajectory executed_part = current_path_.until(phase_t);
+    executed_part.append(stop);
+    const auto t_setup = std::chrono::steady_clock::now();
+    planner_.setup(robot_, world_.planning());
+    result_->setup_time_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_setup).count();
+    Trajectory path;
+    PhaseResult record = plan_phase(planner_, sequencer_, current_, world_.planning(), q_stop,
+                                    Eigen::Vector4d::Zero(), limits_, options_.seed, &path);
+    ++mapping_.replans;
+    mapping_.replan_time_s += record.planning_time_s;
+    result_->planning_time_s += record.planning_time_s;
+    record.start_q = result_->phases[current_].start_q;
+    std::ostringstream why;
+    why << "replanned from a stop at " << fixed(t_s + stop_s, 3) << " s (the path was invalid at "
+        << fixed(invalid_at, 3) << " s of the phase on the map of frame " << mapping_.frames << ": "
+        << reason << "): " << record.message;
+    record.message = why.str();
+    Trajectory phase_path = executed_part;
+    Segment segment{stop, current_};
+    if (solved(record.status)) {
+      phase_path.append(path);
+      segment.path.append(path);
+      score_phase(robot_, scene_, world_.exact, phase, phase_path, options_.check_dt_s, &record);
+      q_ = record.end_q;
+      qd_ = path.yds().row(path.size() - 1).transpose();
+    } else {
+      failed_ = true;  // the arm stops; the phases after this one are not attempted
+      const std::string failure = phase.spec.name + " (replanned): " + record.message;
+      for (size_t i = current_ + 1; i < phases.size(); ++i) {
+        PhaseResult rest_record = phase_header(phases[i], q_stop);
+        rest_record.message = "an earlier phase failed: " + failure;
+        result_->phases.push_back(rest_record);
+      }
+    }
+    // The record of the phase: replaced in place (the phases after it come later, or just did).
+    result_->phases[current_] = record;
+    joined_ = joined_.until(t_s);
+    joined_.append(segment.path);
+    current_path_ = phase_path;
+    return segment;
+  }
+
   // The planning world rebuilt from the fused octree as it stands.
   void update_map() {
     const auto t0 = std::chrono::steady_clock::now();
@@ -633,6 +748,9 @@ class InLoopTrial final : public ExecutionLoop {
   Eigen::Vector4d q_sensed_;  ///< the simulated arm at the last frame (the accuracy's near field)
   size_t next_ = 0;
   bool failed_ = false;
+  size_t current_ = 0;          ///< the phase executing
+  Trajectory current_path_;     ///< its path, in its own time (with a replan: as executed)
+  double current_start_t_ = 0;  ///< where that path starts on the trajectory's time axis [s]
   Trajectory joined_;
   InLoopMapping mapping_;
 };

@@ -89,6 +89,11 @@ struct RunOptions {
   /// derive_seed(seed, "perception.loop.<n>")). result.json records perception.in_loop. 0: off
   /// (plan every phase first, then execute the joined path).
   double in_loop_hz = 0.0;
+  /// With in_loop_hz: execution monitoring. At every frame the rest of the executing phase is
+  /// checked on the updated map; where it has become invalid the arm stops (decelerating along
+  /// the path at the acceleration limits) and the phase is replanned from the stop on the current
+  /// map. perception.in_loop counts the stops and replans and their cost.
+  bool monitor = false;
   /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;
   /// the sampled offsets are recorded in result.json ("perturbation").
   PerturbationSpec perturbation;

@@ -254,6 +254,10 @@ void in_loop_fields(L& l, Visit&& visit) {
   visit("sensor_sim_s", l.sensor_sim_s);
   visit("map_update_s", l.map_update_s);
   visit("arm_cleared_voxels", l.arm_cleared_voxels);
+  visit("stops", l.stops);
+  visit("replans", l.replans);
+  visit("stop_time_s", l.stop_time_s);
+  visit("replan_time_s", l.replan_time_s);
   visit("wall_s", l.wall_s);
   visit("real_time_factor", l.real_time_factor);
 }

@@ -110,6 +110,11 @@ struct InLoopMapping {
   /// Voxels freed because the arm filled them (MapFusion::clear_arm: at every frame and at each
   /// phase's start), counted each time.
   uint64_t arm_cleared_voxels = 0;
+  /// Execution monitoring (`run --monitor`): the stops (the rest of the executing phase became
+  /// invalid on the updated map), the replans from them, the time the stops took [s of
+  /// trajectory] and the replans' planning time [s].
+  int stops = 0, replans = 0;
+  double stop_time_s = 0.0, replan_time_s = 0.0;
   std::vector<MapState> phases;  ///< the map each planned phase was planned on, in order
   MapState end;                  ///< the map at the end of the run
   /// The whole cycle computed, start to end: the scan's perception, every phase's planning,

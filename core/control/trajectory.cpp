@@ -179,6 +179,26 @@ Eigen::VectorXd Trajectory::position(double t) const {
   return y;
 }
 
+Trajectory Trajectory::until(double t) const {
+  if (empty()) return *this;
+  t = std::clamp(t, start_time(), end_time());
+  Eigen::Index keep = 0;
+  while (keep < size() && ts_(keep) < t) ++keep;
+  Eigen::VectorXd y, yd, ydd;
+  evaluate(t, &y, &yd, &ydd);
+  Eigen::VectorXd ts(keep + 1);
+  Eigen::MatrixXd ys(keep + 1, dims()), yds(keep + 1, dims()), ydds(keep + 1, dims());
+  ts.head(keep) = ts_.head(keep);
+  ys.topRows(keep) = ys_.topRows(keep);
+  yds.topRows(keep) = yds_.topRows(keep);
+  ydds.topRows(keep) = ydds_.topRows(keep);
+  ts(keep) = t;
+  ys.row(keep) = y.transpose();
+  yds.row(keep) = yd.transpose();
+  ydds.row(keep) = ydd.transpose();
+  return Trajectory(ts, ys, yds, ydds, space_);
+}
+
 Trajectory Trajectory::resample(double dt) const {
   if (!(dt > 0.0) || !std::isfinite(dt)) {
     throw TrajectoryError("resample: time step " + format_value(dt) + " must be positive");

@@ -57,6 +57,9 @@ class Trajectory {
   /// Appends `other`, shifted in time so it starts where this one ends; a duplicated first
   /// sample (same time and position) is dropped. Both must have the same space and dims.
   void append(const Trajectory& other);
+  /// The trajectory up to time t (clamped to [start, end]): the samples before t and a sample at
+  /// t evaluated as evaluate() does, so the curve up to t is unchanged.
+  Trajectory until(double t) const;
   /// Shifts all time stamps by dt.
   void shift_time(double dt);
 

@@ -214,6 +214,22 @@ class ExecutionRun {
     return true;
   }
 
+  /// The reference after t replaced by the loop's segment, which ends its phase.
+  void replace_reference(double t, ExecutionLoop::Segment replanned) {
+    if (replanned.phase >= phases_.size()) {  // a broken caller: no such phase
+      std::fprintf(stderr, "execute: the loop's replanned segment names phase %zu of %zu\n",
+                   replanned.phase, phases_.size());
+      std::abort();
+    }
+    ExecutionPhase& phase = phases_[replanned.phase];
+    const Trajectory segment =
+        validate_trajectory(robot_, replanned.path, "replanned segment of phase " + phase.name);
+    ref_ = ref_.until(t);
+    ref_.append(segment);
+    phase.t_end_s = ref_.end_time();
+    update_dump_start();
+  }
+
   void evaluate(double t, Eigen::Vector4d* q, Eigen::Vector4d* qd,
                 Eigen::Vector4d* qdd = nullptr) const {
     Eigen::VectorXd y, yd, ydd;
@@ -418,8 +434,13 @@ class ExecutionRun {
       evaluate(t + dt_, &q_ref_, &qd_ref_, &qdd_ref_);
       step_arm(q_ref_, qd_ref_, qdd_ref_, t + dt_, true);
       if (frame_period > 0.0 && k < traj_steps && t + dt_ + 1e-12 >= next_frame_t_) {
-        loop_->on_frame(t + dt_, world_.q(), world_.qd());
         next_frame_t_ += frame_period;
+        if (std::optional<ExecutionLoop::Segment> replanned =
+                loop_->on_frame(t + dt_, world_.q(), world_.qd())) {
+          replace_reference(t + dt_, std::move(*replanned));
+          traj_steps = static_cast<int64_t>(std::ceil(ref_.duration() / dt_));
+          growing = loop_ != nullptr;
+        }
       }
       if (dig_phase_ && !scored_ && t + dt_ + 1e-9 >= dig_phase_->t_end_s) score_scoop(t + dt_);
       if (filled_) {

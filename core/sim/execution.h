@@ -447,18 +447,23 @@ class ExecutionLoop {
   virtual ~ExecutionLoop() = default;
   /// Period of on_frame in trajectory time [s]; 0 or less: no frames.
   virtual double frame_period_s() const = 0;
-  /// After the physics step that reaches trajectory time t_s (one call per period, from the first
-  /// step on, while the reference lasts), with the simulated joint state [rad, rad/s].
-  virtual void on_frame(double t_s, const Eigen::Vector4d& q, const Eigen::Vector4d& qd) = 0;
-  /// Called once when the next step would reach the end of the reference (at trajectory time
-  /// t_s, with the simulated joint state): returns the next segment, appended to the reference as
-  /// Trajectory::append does (so its first sample is the reference's end), and the index into
-  /// execute()'s phases of the phase it is, whose times are set from it. std::nullopt: the
-  /// reference is complete; the arm holds its end and the run is scored.
+  /// The next segment of the reference (next_segment), or the rest of the current phase
+  /// replanned (on_frame): `path` and the index into execute()'s phases of the phase it is.
   struct Segment {
     Trajectory path;
     size_t phase = 0;
   };
+  /// After the physics step that reaches trajectory time t_s (one call per period, from the first
+  /// step on, while the reference lasts), with the simulated joint state [rad, rad/s]. A segment
+  /// returned replaces the reference after t_s (Trajectory::until(t_s), then appended: it must
+  /// start at the reference's state at t_s) and ends that phase (its t_end_s is the new end).
+  virtual std::optional<Segment> on_frame(double t_s, const Eigen::Vector4d& q,
+                                          const Eigen::Vector4d& qd) = 0;
+  /// Called once when the next step would reach the end of the reference (at trajectory time
+  /// t_s, with the simulated joint state): returns the next segment, appended to the reference as
+  /// Trajectory::append does (so its first sample is the reference's end), and the phase it is,
+  /// whose times are set from it. std::nullopt: the reference is complete; the arm holds its end
+  /// and the run is scored.
   virtual std::optional<Segment> next_segment(double t_s, const Eigen::Vector4d& q,
                                               const Eigen::Vector4d& qd) = 0;
 };

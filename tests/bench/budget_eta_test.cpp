@@ -140,6 +140,13 @@ TEST_F(ExperimentBudget, PerceptionInTheLoopIsACollisionSettingOfAPerceivedMap) 
   const nlohmann::json identity = experiment_identity(spec);
   EXPECT_FALSE(identity["collision"][0].contains("in_loop"));  // older identities unchanged
   EXPECT_EQ(identity["collision"][1]["in_loop"]["hz"], 2.0);
+  EXPECT_FALSE(identity["collision"][1]["in_loop"].contains("monitor"));
+  const ExperimentSpec monitored = load(
+      "collision: [{backend: octree, map: perceived, resolution: 0.1,\n"
+      "             in_loop: {hz: 1, monitor: true}}]");
+  EXPECT_TRUE(monitored.collision[0].monitor);
+  EXPECT_EQ(monitored.collision[0].label(), "octree-perceived-0.1-loop1hz-monitor");
+  EXPECT_EQ(experiment_identity(monitored)["collision"][0]["in_loop"]["monitor"], true);
   const auto message = [&](const std::string& line) {
     try {
       load(line);
@@ -158,6 +165,9 @@ TEST_F(ExperimentBudget, PerceptionInTheLoopIsACollisionSettingOfAPerceivedMap) 
               HasSubstr("rate"));
   EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {}}]"),
               HasSubstr("in_loop: hz missing"));
+  EXPECT_THAT(
+      message("collision: [{backend: octree, map: perceived, in_loop: {hz: 1, monitor: 3}}]"),
+      HasSubstr("monitor"));
   EXPECT_THAT(
       message("execute: false\ncollision: [{backend: octree, map: perceived, in_loop: {hz: 2}}]"),
       HasSubstr("in_loop with execute: false"));

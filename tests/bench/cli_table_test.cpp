@@ -196,6 +196,8 @@ TEST_F(CliTable, Run) {
       {base + " --backend octree --map-source perceived --in-loop-hz 2 --no-execute",
        "--in-loop-hz with --no-execute", kBadInput},
       {base + " --in-loop-hz x", "x", kCliConversion},
+      {base + " --backend octree --map-source perceived --monitor",
+       "--monitor without --in-loop-hz", kBadInput},
       {base + " --backend octree --map-resolution -0.1", "--map-resolution -0.1", kBadInput},
       {base + " --backend fast --map-resolution nan", "--map-resolution nan", kBadInput},
       {"run --scene " + scene_ + " --planner interpolation --seed 1 --out TMP/a_file", "a_file",

@@ -107,6 +107,30 @@ TEST(Trajectory, ResampleKeepsEndpointsAndValues) {
   EXPECT_THROW(traj.resample(0.0), TrajectoryError);
 }
 
+// The part up to t is the same curve: a cut between samples keeps every value before it (the
+// quintic between the last sample and the cut matches the old one's ends), and ends at t.
+TEST(Trajectory, UntilKeepsTheCurveUpToTheCut) {
+  Eigen::VectorXd ts(5);
+  ts << 0.0, 0.4, 1.1, 1.5, 2.0;
+  Eigen::MatrixXd ys(5, 2);
+  ys << 0.0, 1.0, 0.3, 0.7, -0.2, 0.9, 0.5, 0.1, 0.4, -0.3;
+  const Trajectory traj = Trajectory::from_positions(ts, ys);
+  const Trajectory cut = traj.until(1.3);
+  ASSERT_EQ(cut.size(), 4);
+  EXPECT_DOUBLE_EQ(cut.end_time(), 1.3);
+  for (double t = 0.0; t <= 1.3; t += 0.01) {
+    Eigen::VectorXd a, ad, add, b, bd, bdd;
+    traj.evaluate(t, &a, &ad, &add);
+    cut.evaluate(t, &b, &bd, &bdd);
+    EXPECT_LT((a - b).norm(), 1e-12) << t;
+    EXPECT_LT((ad - bd).norm(), 1e-10) << t;
+    EXPECT_LT((add - bdd).norm(), 1e-8) << t;
+  }
+  EXPECT_EQ(traj.until(5.0).size(), traj.size());  // clamped: the whole trajectory
+  EXPECT_DOUBLE_EQ(traj.until(5.0).end_time(), 2.0);
+  EXPECT_EQ(traj.until(-1.0).size(), 1);
+}
+
 TEST(Trajectory, RejectsNonIncreasingTimeAndNaN) {
   Eigen::VectorXd ts(3);
   ts << 0.0, 0.5, 0.5;

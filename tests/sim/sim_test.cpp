@@ -615,9 +615,11 @@ class SegmentFeed final : public ExecutionLoop {
   SegmentFeed(std::vector<Trajectory> rest, double period_s)
       : rest_(std::move(rest)), period_s_(period_s) {}
   double frame_period_s() const override { return period_s_; }
-  void on_frame(double t_s, const Eigen::Vector4d& q, const Eigen::Vector4d& /*qd*/) override {
+  std::optional<Segment> on_frame(double t_s, const Eigen::Vector4d& q,
+                                  const Eigen::Vector4d& /*qd*/) override {
     frame_t.push_back(t_s);
     frame_q.push_back(q);
+    return std::nullopt;
   }
   std::optional<Segment> next_segment(double t_s, const Eigen::Vector4d& /*q*/,
                                       const Eigen::Vector4d& /*qd*/) override {
@@ -711,6 +713,88 @@ TEST(Execute, PhasesHandedOverInTheLoopGiveTheWholeTrajectorysRun) {
     max_lag = std::max(max_lag, (ref - feed.frame_q[f]).cwiseAbs().maxCoeff());
   }
   EXPECT_GT(max_lag, 0.0);
+}
+
+// Replaces the reference once, at its `at`-th frame, with a stop along the reference's tangent
+// followed by a move to `goal`, then hands nothing more over.
+class ReplanAtFrame final : public ExecutionLoop {
+ public:
+  ReplanAtFrame(const Trajectory& reference, int at, const Eigen::Vector4d& goal)
+      : reference_(reference), at_(at), goal_(goal) {}
+  double frame_period_s() const override { return 0.25; }
+  std::optional<Segment> on_frame(double t_s, const Eigen::Vector4d& /*q*/,
+                                  const Eigen::Vector4d& /*qd*/) override {
+    if (frames_++ != at_) return std::nullopt;
+    replaced_at = t_s;
+    replacement = stop_and_move(reference_, t_s, goal_);
+    return Segment{replacement, 0};
+  }
+  std::optional<Segment> next_segment(double /*t_s*/, const Eigen::Vector4d& /*q*/,
+                                      const Eigen::Vector4d& /*qd*/) override {
+    return std::nullopt;
+  }
+  // From the reference's state at t: a 0.5 s linear velocity ramp to rest, then 2 s to goal.
+  static Trajectory stop_and_move(const Trajectory& reference, double t,
+                                  const Eigen::Vector4d& goal) {
+    Eigen::VectorXd y, yd;
+    reference.evaluate(t, &y, &yd);
+    const double T = 0.5;
+    const int n = 25;
+    Eigen::VectorXd ts(n + 1);
+    Eigen::MatrixXd Q(n + 1, 4), QD(n + 1, 4), QDD(n + 1, 4);
+    for (int i = 0; i <= n; ++i) {
+      const double tau = T * i / n;
+      ts(i) = tau;
+      Q.row(i) = (y + yd * tau - 0.5 * yd / T * tau * tau).transpose();
+      QD.row(i) = (yd * (1.0 - tau / T)).transpose();
+      QDD.row(i) = (-yd / T).transpose();
+    }
+    Trajectory out(ts, Q, QD, QDD);
+    out.append(moves({Q.row(n).transpose(), goal}, {2.0}));
+    return out;
+  }
+  double replaced_at = -1.0;
+  Trajectory replacement;
+
+ private:
+  Trajectory reference_;
+  int at_;
+  Eigen::Vector4d goal_;
+  int frames_ = 0;
+};
+
+// A replan mid-phase replaces the reference after the frame: the run is that of the reference
+// up to the frame followed by the replacement (to within the rounding of the cut).
+TEST(Execute, AReplanAtAFrameReplacesTheRestOfTheReference) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  const Trajectory planned = moves({deg(0, 30, 90, 30), deg(-40, 35, 85, 25)}, {3.0});
+  ExecutionPhase carry;
+  carry.name = "carry";
+  carry.loaded = true;
+  carry.t_start_s = 0.0;
+  carry.t_end_s = planned.end_time();
+  ReplanAtFrame loop(planned, 4, deg(-10, 40, 80, 20));
+  const ExecutionResult looped = execute(robot, scene, planned, {carry}, SimSettings{}, 4, &loop);
+  ASSERT_GT(loop.replaced_at, 0.9);
+  ASSERT_LT(loop.replaced_at, 1.1);
+  Trajectory expected_ref = planned.until(loop.replaced_at);
+  expected_ref.append(loop.replacement);
+  ExecutionPhase expected_carry = carry;
+  expected_carry.t_end_s = expected_ref.end_time();
+  const ExecutionResult whole =
+      execute(robot, scene, expected_ref, {expected_carry}, SimSettings{}, 4);
+  EXPECT_NEAR(looped.report.cycle_time_s, whole.report.cycle_time_s, 0.05);
+  EXPECT_GT(looped.report.cycle_time_s, planned.duration() + 0.4);  // the stop and the new move
+  const Trajectory& a = looped.executed;
+  const Trajectory& b = whole.executed;
+  const Eigen::Index n = std::min(a.size(), b.size());
+  ASSERT_GT(n, 300);
+  EXPECT_LT((a.ys().topRows(n) - b.ys().topRows(n)).cwiseAbs().maxCoeff(), 1e-4);
+  // Where the arm ended: the replacement's goal, not the planned end.
+  const Eigen::Vector4d end = a.ys().row(a.size() - 1).transpose();
+  EXPECT_LT((end - deg(-10, 40, 80, 20)).cwiseAbs().maxCoeff(), 0.02);
+  EXPECT_GT((end - deg(-40, 35, 85, 25)).cwiseAbs().maxCoeff(), 0.3);
 }
 
 TEST(Validate, RejectsWrongRobotLimitsAndRates) {
