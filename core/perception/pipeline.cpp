@@ -453,15 +453,30 @@ std::vector<VoxelKey> PerceptionMap::occupied_keys() const {
   return keys;
 }
 
-size_t PerceptionMap::clear_occupied(const std::function<bool(const Eigen::Vector3d&)>& taken) {
+size_t PerceptionMap::clear_occupied(const Eigen::AlignedBox3d& bounds_W,
+                                     const std::function<bool(const Eigen::Vector3d&)>& taken) {
+  if (bounds_W.isEmpty()) return 0;
   const double res = tree_->getResolution();
+  const octomap::point3d lo(bounds_W.min().x(), bounds_W.min().y(), bounds_W.min().z());
+  const octomap::point3d hi(bounds_W.max().x(), bounds_W.max().y(), bounds_W.max().z());
   std::vector<octomap::OcTreeKey> cleared;
-  for (const VoxelKey& k : occupied_keys()) {
-    const Eigen::Vector3d c = voxel_center(k, res);
-    if (!taken(c)) continue;
-    octomap::OcTreeKey key;
-    if (tree_->coordToKeyChecked(octomap::point3d(c.x(), c.y(), c.z()), key)) {
-      cleared.push_back(key);
+  for (auto it = tree_->begin_leafs_bbx(lo, hi), end = tree_->end_leafs_bbx(); it != end; ++it) {
+    if (!tree_->isNodeOccupied(*it)) continue;
+    // A pruned leaf covers n^3 voxels of the map resolution: each is tested on its own.
+    const double size = it.getSize();
+    const int n = static_cast<int>(std::lround(size / res));
+    const octomap::point3d c = it.getCoordinate();
+    const Eigen::Vector3d corner(c.x() - 0.5 * size, c.y() - 0.5 * size, c.z() - 0.5 * size);
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        for (int k = 0; k < n; ++k) {
+          const Eigen::Vector3d p = corner + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          octomap::OcTreeKey key;
+          if (taken(p) && tree_->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) {
+            cleared.push_back(key);
+          }
+        }
+      }
     }
   }
   for (const octomap::OcTreeKey& key : cleared) {

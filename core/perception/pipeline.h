@@ -107,10 +107,12 @@ class PerceptionMap {
   static PerceptionMap read_bt(const std::string& path, const MapSettings& settings = {});
   /// The OctoMap tree itself, for consumers that link OctoMap (FCL's OcTree collision backend).
   const octomap::OcTree& octree() const { return *tree_; }
-  /// Marks free every occupied voxel (at the map resolution, pruned nodes split) whose centre
-  /// `taken` says something else fills, at the clamping minimum of the log-odds: what MoveIt's
-  /// occupancy map updater does with the cells of the robot's own model. Returns how many.
-  size_t clear_occupied(const std::function<bool(const Eigen::Vector3d&)>& taken);
+  /// Marks free every occupied voxel (at the map resolution, pruned nodes split) inside
+  /// `bounds_W` whose centre `taken` says something else fills, at the clamping minimum of the
+  /// log-odds: what MoveIt's occupancy map updater does with the cells of the robot's own
+  /// model. Returns how many.
+  size_t clear_occupied(const Eigen::AlignedBox3d& bounds_W,
+                        const std::function<bool(const Eigen::Vector3d&)>& taken);
 
  private:
   InsertStats insert_leaves(const SensorCloud& cloud);

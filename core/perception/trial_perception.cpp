@@ -67,8 +67,15 @@ void MapFusion::add_frame(const Eigen::Vector4d& q, uint64_t frame_seed,
 
 size_t MapFusion::clear_arm(const Eigen::Vector4d& q) {
   arm_.set_state(q);
+  Eigen::AlignedBox3d arm_W;
+  for (const TriangleMesh& m : robot_meshes(rig_.robot_, rig_.scene_.robot.X_WB, q)) {
+    if (!m.vertices.empty()) arm_W.extend(m.bounds());
+  }
+  const double pad = rig_.settings_.self_padding_m + pipeline_.map().resolution_m();
+  arm_W.min().array() -= pad;
+  arm_W.max().array() += pad;
   return pipeline_.map().clear_occupied(
-      [this](const Eigen::Vector3d& p_W) { return arm_.on_robot(p_W.cast<float>()); });
+      arm_W, [this](const Eigen::Vector3d& p_W) { return arm_.on_robot(p_W.cast<float>()); });
 }
 
 MapAccuracy MapFusion::accuracy(const Eigen::Vector4d& q) const {

@@ -167,6 +167,30 @@ TEST(PerceptionMap, CoarseFreeSpaceKeepsEveryEndPointAndTheMapsDetail) {
               testing::ThrowsMessage<std::invalid_argument>(HasSubstr("needs batch_update")));
 }
 
+// What something else fills is freed (MapFusion::clear_arm: the arm's own cells), only inside
+// the box given, each voxel once, and the rest of the map is as it was.
+TEST(PerceptionMap, ClearOccupiedFreesTheVoxelsTakenInsideTheBox) {
+  PerceptionMap map;
+  for (int i = 0; i < 3; ++i) map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));
+  const std::vector<VoxelKey> before = map.occupied_keys();
+  const Eigen::Vector3d centre(3.0, 0.0, 0.0);
+  const auto taken = [&](const Eigen::Vector3d& p) { return (p - centre).norm() < 0.5; };
+  // The box holds the sphere's half with y < 0.
+  const Eigen::AlignedBox3d box(Eigen::Vector3d(2.0, -1.0, -1.0), Eigen::Vector3d(4.0, 0.0, 1.0));
+  const size_t cleared = map.clear_occupied(box, taken);
+  const std::vector<VoxelKey> after = map.occupied_keys();
+  EXPECT_GT(cleared, 10u);
+  EXPECT_EQ(after.size() + cleared, before.size());
+  EXPECT_EQ(map.state_at({3.05, -0.25, 0.05}), Occupancy::kFree);
+  EXPECT_EQ(map.state_at({3.05, 0.25, 0.05}), Occupancy::kOccupied);   // in the sphere, not the box
+  EXPECT_EQ(map.state_at({3.05, -0.85, 0.05}), Occupancy::kOccupied);  // in the box, not taken
+  for (const VoxelKey& k : after) {
+    const Eigen::Vector3d c = voxel_center(k, map.resolution_m());
+    EXPECT_FALSE(box.contains(c) && taken(c)) << k.transpose();
+  }
+  EXPECT_EQ(map.clear_occupied(box, taken), 0u);  // nothing left to clear
+}
+
 TEST(PerceptionMap, BtRoundTripPreservesTheMap) {
   PerceptionMap map;
   map.insert(wall_cloud(3.0, Eigen::Vector3d::Zero(), 20.0));
