@@ -67,7 +67,24 @@ TrialResult full_result() {
   r.collision_backend = "octree";
   r.map_resolution_m = 0.1;
   r.map_source = "perceived";
-  r.perception = PerceptionResult{0.5, 0.8, 0.9, 0.85, 1234, 3, {"stereo: few points"}, 12, 17.1};
+  r.perception =
+      PerceptionResult{0.5, 0.8, 0.9, 0.85, 1234, 3, {"stereo: few points"}, 12, 17.1, {}};
+  InLoopMapping loop;
+  loop.frame_hz = 2.0;
+  loop.frames = 25;
+  loop.time_s = 2.5;
+  loop.sensor_sim_s = 3.5;
+  loop.map_update_s = 0.25;
+  loop.arm_cleared_voxels = 140;
+  loop.stops = 1;
+  loop.replans = 1;
+  loop.stop_time_s = 0.75;
+  loop.replan_time_s = 0.125;
+  loop.phases = {{"dig", 12, 20000, 0.25, 0.5, 0.375}, {"carry", 14, 21000, 0.3, 0.5, 0.4}};
+  loop.end = {"", 38, 30000, 0.35, 0.45, 0.5};
+  loop.wall_s = 8.0;
+  loop.real_time_factor = 2.75;
+  r.perception->in_loop = loop;
   r.seed = 7;
   r.time_limit_s = 10.0;
   r.solved = true;
@@ -150,6 +167,11 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(b.perturbation, a.perturbation);
   ASSERT_TRUE(b.perception.has_value());
   EXPECT_EQ(b.perception->warnings, a.perception->warnings);
+  ASSERT_TRUE(b.perception->in_loop.has_value());
+  EXPECT_EQ(b.perception->in_loop->phases.size(), 2u);
+  EXPECT_EQ(b.perception->in_loop->phases[1].phase, "carry");
+  EXPECT_EQ(b.perception->in_loop->end.frames, 38);
+  EXPECT_EQ(b.perception->in_loop->replans, 1);
   EXPECT_EQ(b.verdict.modes, a.verdict.modes);
   EXPECT_EQ(b.verdict.findings, a.verdict.findings);
   EXPECT_EQ(b.verdict.failure_mode, TrialFailure::kEmptyBucket);
@@ -164,6 +186,9 @@ TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
       [](TrialResult* r) { r->execution->left_volume_m3 += 1; },
       [](TrialResult* r) { r->execution->peak_torque_ratio(3) = 0.0; },
       [](TrialResult* r) { r->perception->robot_leak_voxels = 0; },
+      [](TrialResult* r) { r->perception->in_loop->phases[0].recall += 0.125; },
+      [](TrialResult* r) { r->perception->in_loop->stops += 1; },
+      [](TrialResult* r) { r->perception->in_loop.reset(); },
       [](TrialResult* r) { r->planner_params["range"] = "1"; },
       [](TrialResult* r) { r->verdict.findings.pop_back(); },
   };
