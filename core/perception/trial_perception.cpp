@@ -48,6 +48,7 @@ PerceivedMap TrialPerception::perceive_scan(const std::vector<Eigen::Vector4d>& 
     const FrameResult r = pipeline.process(frame);
     out.perception_s += r.times.total_s;
     out.map_points += total_points(r.filtered);
+    out.cloud.insert(out.cloud.end(), r.filtered.begin(), r.filtered.end());
     out.warnings.insert(out.warnings.end(), r.warnings.begin(), r.warnings.end());
   }
   const Eigen::Vector4d& q = qs.back();

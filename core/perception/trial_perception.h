@@ -23,7 +23,10 @@ struct PerceivedMap {
   double perception_s = 0.0;  ///< the pipeline, raw scans and images to the updated map [s]
   MapAccuracy accuracy;       ///< against the ground truth at the map resolution
   double iou() const { return accuracy.all.iou(); }
-  size_t map_points = 0;              ///< points that went into the map
+  size_t map_points = 0;  ///< points that went into the map
+  /// Every frame's self-filtered cloud (what went into the map), in W: what the semantics
+  /// (core/perception/semantics.h) segment.
+  FusedCloud cloud;
   std::vector<std::string> warnings;  ///< the pipeline's (a dead sensor, dropped values, ...)
 };
 
