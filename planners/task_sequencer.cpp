@@ -1,25 +1,62 @@
 #include "planners/task_sequencer.h"
 
+#include <algorithm>
 #include <filesystem>
+#include <functional>
+#include <stdexcept>
 
 #include "core/scene/seed.h"
 
 namespace backhoe {
 namespace {
 
-TaskPose to_base(const Scene& scene, const Eigen::Isometry3d& X_BW, const AnchoredPose& pose) {
+constexpr const char* kRobotBase = "robot.base";
+
+using Resolve = std::function<Eigen::Vector3d(const std::string&)>;
+
+TaskPose to_base(const Resolve& anchor_point, const Eigen::Isometry3d& X_BW,
+                 const AnchoredPose& pose) {
   TaskPose out;
-  out.p = X_BW * (scene.anchor_point(pose.anchor) + pose.offset_W);
+  out.p = X_BW * (anchor_point(pose.anchor) + pose.offset_W);
   out.psi = pose.psi_rad;
   return out;
 }
 
+const TaskSpec& find_task(const Scene& scene, const std::string& task_name) {
+  if (scene.tasks.empty()) throw SceneError(scene.source_path + ": the scene has no tasks");
+  return task_name.empty() ? scene.tasks.front() : scene.task(task_name);
+}
+
 }  // namespace
 
-TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name)
+std::vector<std::string> TaskSequencer::perceived_anchor_names(const Scene& scene,
+                                                               const std::string& task_name) {
+  std::vector<std::string> names;
+  auto add = [&](const AnchoredPose& p) {
+    if (p.anchor != kRobotBase && std::find(names.begin(), names.end(), p.anchor) == names.end()) {
+      names.push_back(p.anchor);
+    }
+  };
+  for (const PhaseSpec& spec : find_task(scene, task_name).phases) {
+    for (const AnchoredPose& via : spec.via) add(via);
+    add(spec.goal);
+  }
+  return names;
+}
+
+TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name,
+                             const AnchorPoints* anchors)
     : robot_(robot) {
-  if (scene.tasks.empty()) throw SceneError(scene.source_path + ": the scene has no tasks");
-  const TaskSpec& task = task_name.empty() ? scene.tasks.front() : scene.task(task_name);
+  const TaskSpec& task = find_task(scene, task_name);
+  const Resolve anchor_point = [&](const std::string& name) -> Eigen::Vector3d {
+    if (anchors == nullptr || name == kRobotBase) return scene.anchor_point(name);
+    const auto it = anchors->find(name);
+    if (it == anchors->end()) {
+      throw std::invalid_argument("task '" + task.name + "': anchor '" + name +
+                                  "' has no perceived position");
+    }
+    return it->second;
+  };
   task_name_ = task.name;
   site_ = std::filesystem::path(scene.source_path).filename().string();
   const Eigen::Isometry3d X_BW = scene.robot.X_WB.inverse();
@@ -27,8 +64,10 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
   for (const PhaseSpec& spec : task.phases) {
     PhasePlan phase;
     phase.spec = spec;
-    phase.goal_B = to_base(scene, X_BW, spec.goal);
-    for (const AnchoredPose& via : spec.via) phase.via_B.push_back(to_base(scene, X_BW, via));
+    phase.goal_B = to_base(anchor_point, X_BW, spec.goal);
+    for (const AnchoredPose& via : spec.via) {
+      phase.via_B.push_back(to_base(anchor_point, X_BW, via));
+    }
     phase.constraints = ConstraintSet::from_scene(scene, spec.constraints, spec.loaded);
     phase.allow.bucket_terrain = spec.kind == PhaseKind::kDig;
     // The phase after a dig starts with the bucket where the dig left it, in or just above the
@@ -37,9 +76,9 @@ TaskSequencer::TaskSequencer(const Scene& scene, const Backhoe& robot, const std
     if (spec.kind != PhaseKind::kDig) phase.allow.bucket_terrain_zone_W = dig_zone_W;
     dig_zone_W.reset();
     if (spec.kind == PhaseKind::kDig) {
-      Eigen::AlignedBox3d zone(scene.anchor_point(spec.goal.anchor) + spec.goal.offset_W);
+      Eigen::AlignedBox3d zone(anchor_point(spec.goal.anchor) + spec.goal.offset_W);
       for (const AnchoredPose& via : spec.via) {
-        zone.extend(Eigen::Vector3d(scene.anchor_point(via.anchor) + via.offset_W));
+        zone.extend(Eigen::Vector3d(anchor_point(via.anchor) + via.offset_W));
       }
       const Eigen::Vector3d margin = Eigen::Vector3d::Constant(kDigZoneMargin_m);
       dig_zone_W = Eigen::AlignedBox3d(zone.min() - margin, zone.max() + margin);

@@ -3,6 +3,8 @@
 /// Turns a scene task (dig -> carry -> dump -> return) into one PlanningProblem per phase:
 /// goals and via points resolved from scene anchors into the robot base frame, the phase's named
 /// constraints, and the contacts the phase allows (the bucket may touch soil while digging).
+#include <Eigen/Core>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -24,13 +26,26 @@ struct PhasePlan {
 /// just above the soil, and may lift the bucket out of it. The conservative map backends (the
 /// octree's voxels, the fast checker's padding) otherwise see the dig's end, 0.1 m above the
 /// pile, as terrain contact and reject the carry's start.
+///
+/// Anchors resolve through the scene (Scene::anchor_point) or, for perceived goals, through
+/// `anchors`: world points by anchor name (the semantics' estimates); there only "robot.base"
+/// still comes from the scene (the machine knows where it stands), and every other anchor the
+/// task uses must be given.
 class TaskSequencer {
  public:
   static constexpr double kDigZoneMargin_m = 0.5;
+  using AnchorPoints = std::map<std::string, Eigen::Vector3d>;
 
   /// Resolves every phase of `task_name` (the scene's first task when empty). Throws SceneError
-  /// for an unknown task.
-  TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name = "");
+  /// for an unknown task, std::invalid_argument for an anchor missing from `anchors`.
+  TaskSequencer(const Scene& scene, const Backhoe& robot, const std::string& task_name = "",
+                const AnchorPoints* anchors = nullptr);
+
+  /// The anchors the phases of `task_name` aim at (goals and via points), in order of first
+  /// use, "robot.base" left out: what perceived goals must find. Throws SceneError for an
+  /// unknown task.
+  static std::vector<std::string> perceived_anchor_names(const Scene& scene,
+                                                         const std::string& task_name = "");
 
   const std::string& task_name() const { return task_name_; }
   const std::vector<PhasePlan>& phases() const { return phases_; }

@@ -54,6 +54,11 @@ class RunCommand final : public Command {
         "Perceived maps: swing sweep about the start pose before the task [deg] "
         "(0: one frame at the start pose; the sweep's duration counts in the cycle time)");
     run->add_option("--scan-frames", o.scan_frames, "Frames of the scan sweep fused into the map");
+    run->add_option("--goals", goals_text_,
+                    "Where the phase goals come from: scene (the scene file's truck, pile and "
+                    "trench poses) or perceived (found by segmenting the perceived map; needs "
+                    "--map-source perceived; the scene's poses then only score, and result.json "
+                    "records each perceived anchor's error)");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "
                     "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");
@@ -91,6 +96,7 @@ class RunCommand final : public Command {
     }
     options_.backend = parse_backend_flag(backend_text_);
     options_.map_source = parse_map_source_flag(map_source_text_, options_.backend);
+    options_.goals = parse_goals_flag(goals_text_);
     const TrialSummary summary = run_trial(options_);
     std::cout << summary.text;
     return 0;
@@ -102,6 +108,7 @@ class RunCommand final : public Command {
   std::string perturbation_text_;
   std::string backend_text_ = "exact";
   std::string map_source_text_ = "oracle";
+  std::string goals_text_ = "scene";
 };
 
 }  // namespace

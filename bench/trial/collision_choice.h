@@ -23,6 +23,12 @@ enum class MapSource {
   kPerceived,  ///< the sensor rig through the perception pipeline
 };
 
+/// Where the task's phase goals and via points come from (`run --goals`).
+enum class GoalSource {
+  kScene,      ///< the scene file's anchors (the truck, pile and trench poses it declares)
+  kPerceived,  ///< the semantics found in the perceived map (core/perception/semantics.h)
+};
+
 namespace collision_choice_internal {
 inline constexpr std::array<std::pair<CollisionBackend, std::string_view>, 4> kBackends{{
     {CollisionBackend::kExact, "exact"},
@@ -33,6 +39,10 @@ inline constexpr std::array<std::pair<CollisionBackend, std::string_view>, 4> kB
 inline constexpr std::array<std::pair<MapSource, std::string_view>, 2> kMapSources{{
     {MapSource::kOracle, "oracle"},
     {MapSource::kPerceived, "perceived"},
+}};
+inline constexpr std::array<std::pair<GoalSource, std::string_view>, 2> kGoalSources{{
+    {GoalSource::kScene, "scene"},
+    {GoalSource::kPerceived, "perceived"},
 }};
 }  // namespace collision_choice_internal
 
@@ -50,6 +60,13 @@ inline std::string to_text(MapSource m) {
   return "?";
 }
 
+inline std::string to_text(GoalSource g) {
+  for (const auto& [value, text] : collision_choice_internal::kGoalSources) {
+    if (value == g) return std::string(text);
+  }
+  return "?";
+}
+
 /// The backend named `text`; nullopt for another text (the caller names the key and the
 /// expected values in its error).
 inline std::optional<CollisionBackend> backend_from_text(std::string_view text) {
@@ -61,6 +78,13 @@ inline std::optional<CollisionBackend> backend_from_text(std::string_view text) 
 
 inline std::optional<MapSource> map_source_from_text(std::string_view text) {
   for (const auto& [value, name] : collision_choice_internal::kMapSources) {
+    if (name == text) return value;
+  }
+  return std::nullopt;
+}
+
+inline std::optional<GoalSource> goal_source_from_text(std::string_view text) {
+  for (const auto& [value, name] : collision_choice_internal::kGoalSources) {
     if (name == text) return value;
   }
   return std::nullopt;

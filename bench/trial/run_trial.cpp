@@ -25,6 +25,7 @@
 #include "core/io/atomic_write.h"
 #include "core/perception/map_accuracy.h"
 #include "core/perception/pipeline.h"
+#include "core/perception/semantics.h"
 #include "core/perception/sensors.h"
 #include "core/perception/trial_perception.h"
 #include "core/robot/backhoe.h"
@@ -145,6 +146,11 @@ void validate_options(const RunOptions& options) {
         "--map-source perceived with --backend exact: the exact backend plans on the scene "
         "itself, not on a map; add --backend octree (or fast) to plan on the perceived map");
   }
+  if (options.goals == GoalSource::kPerceived && options.map_source != MapSource::kPerceived) {
+    throw std::invalid_argument(
+        "--goals perceived without --map-source perceived: the goals are found in the perceived "
+        "map; add --map-source perceived (with --backend octree or fast)");
+  }
   if (!(options.map_resolution_m > 0.0) || !std::isfinite(options.map_resolution_m)) {
     throw std::invalid_argument("--map-resolution " + std::to_string(options.map_resolution_m) +
                                 ": expected a positive length in metres");
@@ -169,6 +175,12 @@ MapSource parse_map_source_flag(const std::string& text, CollisionBackend backen
     throw std::invalid_argument("--map-source '" + text + "': expected oracle or perceived");
   }
   return *source;
+}
+
+GoalSource parse_goals_flag(const std::string& text) {
+  const std::optional<GoalSource> goals = goal_source_from_text(text);
+  if (!goals) throw std::invalid_argument("--goals '" + text + "': expected scene or perceived");
+  return *goals;
 }
 
 void check_map_cells(const Scene& scene, double resolution_m, bool force, const std::string& flag) {
@@ -213,14 +225,19 @@ struct PlanningWorld {
   FclSceneWorld exact;
   std::unique_ptr<CollisionWorld> map;
   std::optional<PerceptionResult> perception;
+  std::optional<SceneSemantics> semantics;  ///< of the perceived map, for perceived goals
+  double semantics_time_s = 0.0;
 };
 
 // One frame of the rig at the initial pose, as the machine sees the site before it moves, through
 // the one trial-perception entry point (TrialPerception: sensor noise from
 // derive_seed(seed, "perception")). The octree is written as <out_dir>/map.bt, the map the
 // trial planned on (the failure export shows it); returns it as the planners' voxel map.
+// With `goal_prior` (perceived goals: the scene file as given, before any perturbation), the
+// map's fused cloud is segmented into `world->semantics`.
 VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOptions& options,
-                       const fs::path& out_dir, PerceptionResult* perception) {
+                       const fs::path& out_dir, const Scene* goal_prior, PlanningWorld* world) {
+  PerceptionResult* perception = &*world->perception;
   PerceptionSettings settings;
   settings.map.resolution_m = options.map_resolution_m;
   settings.voxel_leaf_m = options.map_resolution_m;
@@ -235,6 +252,12 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
   perception->scan_time_s =
       sweep > 0.0 ? swing_sweep_duration_s(robot, swing_sweep_waypoints(robot, q0, sweep)) : 0.0;
   perceived.map.write_bt((out_dir / "map.bt").string());
+  if (goal_prior != nullptr) {
+    const auto t_sem = std::chrono::steady_clock::now();
+    world->semantics = extract_semantics(perceived.cloud, *goal_prior);
+    world->semantics_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_sem).count();
+  }
   const octomap::OcTree& tree = perceived.map.octree();
   const VoxelMap occupied = voxel_map_from_octree(tree);
   VoxelMap map = voxel_map_from_octree(
@@ -255,7 +278,8 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
 
 std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const Scene& scene,
                                                    const RunOptions& options,
-                                                   const fs::path& out_dir) {
+                                                   const fs::path& out_dir,
+                                                   const Scene* goal_prior) {
   const auto t_world = std::chrono::steady_clock::now();
   auto world = std::make_unique<PlanningWorld>(robot, scene);
   if (options.backend == CollisionBackend::kFastExact) {
@@ -269,7 +293,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
     VoxelMap map;
     if (options.map_source == MapSource::kPerceived) {
       world->perception.emplace();
-      map = perceived_map(robot, scene, options, out_dir, &*world->perception);
+      map = perceived_map(robot, scene, options, out_dir, goal_prior, world.get());
     } else {
       map = oracle_voxel_map(scene, options.map_resolution_m);
     }
@@ -487,6 +511,51 @@ TrialSummary write_trial(const fs::path& out_dir, const TrialResult& result, con
   return summary;
 }
 
+// Perceived goals: every anchor the task aims at (robot.base aside) from the semantics, scored
+// against the scene (the truth); `points` gets the found ones. An anchor not found is the
+// result's failure, naming it and the segmentation's warnings.
+PerceivedGoalsResult perceived_goals(const Scene& scene, const PlanningWorld& world,
+                                     const std::string& task, TaskSequencer::AnchorPoints* points) {
+  PerceivedGoalsResult goals;
+  const SceneSemantics& sem = *world.semantics;
+  goals.warnings = sem.warnings;
+  goals.time_s = world.semantics_time_s;
+  std::vector<std::string> missing;
+  for (const std::string& name : TaskSequencer::perceived_anchor_names(scene, task)) {
+    const PerceivedAnchor* a = sem.anchor(name);
+    if (a == nullptr) {
+      missing.push_back(name);
+      continue;
+    }
+    const Eigen::Vector3d truth = scene.anchor_point(name);
+    goals.anchors.push_back({name, a->point_W, truth, (a->point_W - truth).norm()});
+    (*points)[name] = a->point_W;
+    spdlog::info("perceived goal anchor {}: ({:.3f}, {:.3f}, {:.3f}), {:.3f} m from the scene's",
+                 name, a->point_W.x(), a->point_W.y(), a->point_W.z(),
+                 goals.anchors.back().error_m);
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (const std::string& m : missing) list += (list.empty() ? "" : ", ") + m;
+    goals.failure = "not found in the perceived map: " + list;
+    for (const std::string& w : sem.warnings) goals.failure += "; " + w;
+  }
+  return goals;
+}
+
+// The phases of a trial whose goals could not be perceived: not attempted, with the reason.
+void record_unplanned(const Scene& scene, const TaskSequencer& sequencer, const std::string& reason,
+                      TrialResult* result) {
+  for (const PhasePlan& phase : sequencer.phases()) {
+    PhaseResult record = phase_header(phase, scene.robot.initial_q);
+    record.goal = TaskPose{};  // no goal was set: the scene's is the truth, not a goal
+    record.message = "goals: " + reason;
+    result->phases.push_back(record);
+  }
+  result->solved = false;
+  result->path_valid = false;
+}
+
 }  // namespace
 
 TrialSummary run_trial(const RunOptions& options) {
@@ -505,7 +574,12 @@ TrialSummary run_trial(const RunOptions& options) {
 
   spdlog::info("trial: scene {} ({}), planner {}, seed {}", scene.name, scene.source_path,
                planner->name(), options.seed);
-  const std::unique_ptr<PlanningWorld> world = make_planning_world(robot, scene, options, out_dir);
+  // Perceived goals: the semantics are matched to the scene file as given (a perturbation moves
+  // the truth, not what the estimator is told).
+  std::optional<Scene> goal_prior;
+  if (options.goals == GoalSource::kPerceived) goal_prior = load_scene(options.scene_file);
+  const std::unique_ptr<PlanningWorld> world =
+      make_planning_world(robot, scene, options, out_dir, goal_prior ? &*goal_prior : nullptr);
 
   TrialResult result;
   result.backhoe_bench_version = BACKHOE_VERSION;
@@ -520,6 +594,19 @@ TrialSummary run_trial(const RunOptions& options) {
   result.map_resolution_m = world->map ? options.map_resolution_m : 0.0;
   result.map_source = world->map ? to_text(options.map_source) : std::string("none");
   result.perception = world->perception;
+  result.goal_source = to_text(options.goals);
+  // The hook where perceived goals replace the scene's anchors in the sequencer.
+  std::optional<TaskSequencer> perceived_sequencer;
+  if (options.goals == GoalSource::kPerceived) {
+    TaskSequencer::AnchorPoints points;
+    result.perceived_goals = perceived_goals(scene, *world, options.task, &points);
+    if (result.perceived_goals->failure.empty()) {
+      perceived_sequencer.emplace(scene, robot, options.task, &points);
+    } else {
+      spdlog::warn("goals: {}", result.perceived_goals->failure);
+    }
+  }
+  const TaskSequencer& plan_sequencer = perceived_sequencer ? *perceived_sequencer : sequencer;
   result.seed = options.seed;
   result.time_limit_s = options.time_limit_s;
   result.cpu_time_limit_s = options.cpu_time_limit_s;
@@ -528,8 +615,12 @@ TrialSummary run_trial(const RunOptions& options) {
   // What `execute --phases result.json` needs to rebuild the executed scene exactly.
   result.perturbation_spec = perturbation_to_json(options.perturbation);
 
-  const Trajectory joined =
-      plan_phases(robot, scene, *planner, sequencer, *world, options, &result);
+  Trajectory joined;
+  if (result.perceived_goals && !result.perceived_goals->failure.empty()) {
+    record_unplanned(scene, sequencer, result.perceived_goals->failure, &result);
+  } else {
+    joined = plan_phases(robot, scene, *planner, plan_sequencer, *world, options, &result);
+  }
   // A scan before the task is part of the cycle the machine works (0 without one).
   if (result.solved && result.perception) result.cycle_time_s += result.perception->scan_time_s;
   if (!joined.empty()) {

@@ -31,6 +31,8 @@ CollisionBackend parse_backend_flag(const std::string& text);
 /// `run --map-source TEXT` with that backend; throws std::invalid_argument naming the flag, the
 /// text and what is expected (fast-exact takes the oracle map only).
 MapSource parse_map_source_flag(const std::string& text, CollisionBackend backend);
+/// `--goals`: scene or perceived; throws std::invalid_argument naming the flag otherwise.
+GoalSource parse_goals_flag(const std::string& text);
 
 struct RunOptions {
   std::string scene_file;
@@ -78,6 +80,12 @@ struct RunOptions {
   /// the planned and the executed cycle time (the machine spends it before the task).
   double scan_sweep_deg = 0.0;
   int scan_frames = 12;
+  /// Where the phase goals come from: the scene file's anchors, or (kPerceived, needs
+  /// map_source kPerceived) the truck, piles and trenches found by the semantics in the
+  /// perceived map's fused cloud (core/perception/semantics.h); the scene's poses then only
+  /// score. result.json records every perceived anchor with its error ("goals"); a trial whose
+  /// task needs an object that was not found fails with that reason, nothing planned.
+  GoalSource goals = GoalSource::kScene;
   /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;
   /// the sampled offsets are recorded in result.json ("perturbation").
   PerturbationSpec perturbation;

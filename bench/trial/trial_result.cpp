@@ -249,6 +249,64 @@ PerceptionResult perception_from_json(const json& j, const std::string& where) {
   return p;
 }
 
+json vec3_json(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+Eigen::Vector3d vec3_from_json(const Reader& r, const char* key) {
+  if (!r.has(key)) return Eigen::Vector3d::Zero();
+  const json& v = r.at(key);
+  if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() ||
+      !v[2].is_number()) {
+    throw std::invalid_argument(r.where(key) + ": " + v.dump() + ", expected 3 numbers");
+  }
+  return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+}
+
+// "goals": where the phase goals came from and, when perceived, every anchor with its error.
+json goals_to_json(const TrialResult& t) {
+  json j = {{"source", t.goal_source}};
+  if (!t.perceived_goals) return j;
+  const PerceivedGoalsResult& g = *t.perceived_goals;
+  json anchors = json::array();
+  for (const GoalAnchorResult& a : g.anchors) {
+    anchors.push_back({{"name", a.name},
+                       {"perceived_W", vec3_json(a.perceived_W)},
+                       {"truth_W", vec3_json(a.truth_W)},
+                       {"error_m", a.error_m}});
+  }
+  j["anchors"] = anchors;
+  j["failure"] = g.failure;
+  j["warnings"] = g.warnings;
+  j["time_s"] = g.time_s;
+  return j;
+}
+
+void goals_from_json(const Reader& r, TrialResult* t) {
+  r.get("source", &t->goal_source);
+  if (t->goal_source != "scene" && t->goal_source != "perceived") {
+    throw std::invalid_argument(r.where("source") + ": '" + t->goal_source +
+                                "', expected scene or perceived");
+  }
+  if (t->goal_source != "perceived") return;
+  PerceivedGoalsResult g;
+  if (r.has("anchors")) {
+    const json& list = r.at("anchors");
+    if (!list.is_array()) throw std::invalid_argument(r.where("anchors") + ": expected an array");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const Reader a(list[i], r.where("anchors[" + std::to_string(i) + "]"));
+      GoalAnchorResult anchor;
+      a.get("name", &anchor.name);
+      anchor.perceived_W = vec3_from_json(a, "perceived_W");
+      anchor.truth_W = vec3_from_json(a, "truth_W");
+      a.get("error_m", &anchor.error_m);
+      g.anchors.push_back(anchor);
+    }
+  }
+  r.get("failure", &g.failure);
+  r.get("warnings", &g.warnings);
+  r.get("time_s", &g.time_s);
+  t->perceived_goals = g;
+}
+
 json verdict_to_json(const Verdict& v) {
   std::vector<std::string> modes;
   for (const TrialFailure m : v.modes) modes.emplace_back(to_string(m));
@@ -398,9 +456,17 @@ Verdict compute_verdict(const TrialResult& result, double spill_threshold) {
     if (p.planned) start_s += p.duration_s;
   }
   if (result.execution) execution_findings(*result.execution, spill_threshold, &modes, &v.findings);
+  // Perceived goals that could not be set: nothing was planned.
+  const bool no_goals = result.perceived_goals && !result.perceived_goals->failure.empty();
+  if (no_goals) {
+    modes.insert(TrialFailure::kNoPlan);
+    v.findings.insert(v.findings.begin(), "goals: " + result.perceived_goals->failure);
+  }
   v.modes.assign(modes.begin(), modes.end());  // std::set orders them as the enum
   const PlannerStatus status = result.status();
-  if (result.execution) {
+  if (no_goals) {
+    v.failure_mode = TrialFailure::kNoPlan;
+  } else if (result.execution) {
     v.failure_mode = result.execution->failure;
   } else if (!solved(status)) {
     v.failure_mode =
@@ -511,6 +577,7 @@ json to_json(const TrialResult& t) {
       {"map_resolution_m", t.map_resolution_m},
       {"map_source", t.map_source},
       {"perception", t.perception ? perception_to_json(*t.perception) : json(nullptr)},
+      {"goals", goals_to_json(t)},
       {"seed", t.seed},
       {"time_limit_s", t.time_limit_s},
       {"cpu_time_limit_s", t.cpu_time_limit_s},
@@ -573,6 +640,7 @@ TrialResult trial_result_from_json(const json& j, const std::string& source) {
   r.get("map_source", &t.map_source);
   if (r.has("perception"))
     t.perception = perception_from_json(r.at("perception"), r.where("perception"));
+  if (r.has("goals")) goals_from_json(Reader(r.at("goals"), r.where("goals")), &t);
   r.get("seed", &t.seed);
   r.get("time_limit_s", &t.time_limit_s);
   r.get("cpu_time_limit_s", &t.cpu_time_limit_s);

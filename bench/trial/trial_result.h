@@ -9,8 +9,9 @@
 /// in each direction of the codec (trial_result.cpp).
 ///
 /// Format versions: 1 is result.json as written before the typed model (no "format_version"
-/// key, no "verdict"); 2 adds "format_version", "verdict" and the execution's volume fields.
-/// from_json reads both; a version 1 file gets its verdict computed from its contents.
+/// key, no "verdict"); 2 adds "format_version", "verdict" and the execution's volume fields;
+/// 3 adds "goals" (where the phase goals came from, and the perceived anchors with their errors).
+/// from_json reads all three; a version 1 file gets its verdict computed from its contents.
 #include <Eigen/Core>
 #include <cstdint>
 #include <limits>
@@ -102,6 +103,25 @@ struct PerceptionResult {
   double scan_time_s = 0.0;
 };
 
+/// One anchor a perceived-goals trial aimed at: where the semantics put it and where the scene
+/// has it (the truth, used for nothing but this score), in W [m].
+struct GoalAnchorResult {
+  std::string name;  ///< "pile.top", "truck.rim_center", ...
+  Eigen::Vector3d perceived_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d truth_W = Eigen::Vector3d::Zero();
+  double error_m = 0.0;  ///< |perceived - truth|
+};
+
+/// The phase goals of a trial with `run --goals perceived`: set from the semantics of the
+/// perceived map. `failure` is why they could not be (an object the task needs not found):
+/// such a trial plans nothing and fails ("no plan") with that reason.
+struct PerceivedGoalsResult {
+  std::vector<GoalAnchorResult> anchors;  ///< every anchor the task uses but robot.base, found
+  std::string failure;                    ///< empty when every anchor was found
+  std::vector<std::string> warnings;      ///< the segmentation's
+  double time_s = 0.0;                    ///< the segmentation's CPU time [s]
+};
+
 /// A contact of the arm seen by the Bullet harness (core/sim's SimContact).
 struct ExecutedContact {
   double t_s = 0.0;
@@ -168,7 +188,7 @@ struct Verdict {
   std::string reason() const;
 };
 
-constexpr int kTrialResultFormatVersion = 2;
+constexpr int kTrialResultFormatVersion = 3;
 
 /// result.json of `backhoe-bench run`.
 struct TrialResult {
@@ -181,6 +201,8 @@ struct TrialResult {
   double map_resolution_m = 0.0;                      ///< 0 without a map backend
   std::string map_source = "none";                    ///< "none", "oracle" or "perceived"
   std::optional<PerceptionResult> perception;
+  std::string goal_source = "scene";                    ///< "scene" or "perceived" (`run --goals`)
+  std::optional<PerceivedGoalsResult> perceived_goals;  ///< with goal_source "perceived"
   uint64_t seed = 0;
   double time_limit_s = 0.0;      ///< per phase, wall clock [s]
   double cpu_time_limit_s = 0.0;  ///< per phase, thread CPU time [s]; 0: none
