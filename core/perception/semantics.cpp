@@ -188,7 +188,11 @@ void estimate_pile(const Scene& scene, const PlaneEstimate& g, const Cloud& abov
   TerrainFeatureEstimate& est = *out;
   const Eigen::Vector3d top = scene.anchor_point(est.name + ".top");
   const int i = closest_cluster(above, above_clusters, top.head<2>(), s.search_radius_m);
-  if (i < 0) return;
+  if (i < 0) {
+    warnings->push_back("semantics: pile '" + est.name + "': nothing above the ground within " +
+                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
+    return;
+  }
   const Cloud::Ptr pile = subset(above, above_clusters[static_cast<size_t>(i)].indices);
   std::vector<double> h;
   for (const auto& p : *pile) h.push_back(height_above(g, to_eigen(p)));
@@ -280,11 +284,15 @@ std::pair<double, double> trench_extent(const std::vector<Eigen::Vector2d>& grou
 void estimate_trench(const Scene& scene, const Cloud& ground_pts, const Cloud& below,
                      const std::vector<pcl::PointIndices>& below_clusters,
                      const SemanticsSettings& s, TerrainFeatureEstimate* out,
-                     std::vector<PerceivedAnchor>* anchors) {
+                     std::vector<PerceivedAnchor>* anchors, std::vector<std::string>* warnings) {
   TerrainFeatureEstimate& est = *out;
   const Eigen::Vector3d center = scene.anchor_point(est.name + ".center");
   const int i = closest_cluster(below, below_clusters, center.head<2>(), s.search_radius_m);
-  if (i < 0) return;
+  if (i < 0) {
+    warnings->push_back("semantics: trench '" + est.name + "': nothing below the ground within " +
+                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
+    return;
+  }
   const Cloud::Ptr trench = subset(below, below_clusters[static_cast<size_t>(i)].indices);
   const Eigen::Vector3d c0 = centroid(*trench);
   Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
@@ -443,7 +451,8 @@ void estimate_truck(const Scene& scene, const Cloud& above,
   const Eigen::Vector3d bed_center = scene.anchor_point(t.name + ".bed_center");
   const int i = closest_cluster(above, above_clusters, bed_center.head<2>(), s.search_radius_m);
   if (i < 0) {
-    warnings->push_back("semantics: no cluster near the truck");
+    warnings->push_back("semantics: truck '" + t.name + "': nothing above the ground within " +
+                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
     return;
   }
   const Cloud::Ptr truck = subset(above, above_clusters[static_cast<size_t>(i)].indices);
@@ -542,7 +551,7 @@ SceneSemantics extract_semantics(const FusedCloud& fused, const Scene& scene,
     out.anchors.push_back({est.name + ".base", base, scene.anchor_point(est.name + ".base")});
   }
   for (TerrainFeatureEstimate& est : out.trenches) {
-    estimate_trench(scene, *ground, *below, below_clusters, s, &est, &out.anchors);
+    estimate_trench(scene, *ground, *below, below_clusters, s, &est, &out.anchors, &out.warnings);
   }
   if (scene.truck) {
     estimate_truck(scene, *above, above_clusters, s, &out.truck, &out.anchors, &out.warnings);

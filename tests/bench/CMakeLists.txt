@@ -71,3 +71,6 @@ endforeach()
 # `cmake --install` into a temporary prefix; the installed binary runs a trial elsewhere.
 add_test(NAME bench_install_test
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
+# Perceived goals: `run --goals perceived` end to end, the sequencer's anchor points (issue 20).
+backhoe_add_test(bench_perceived_goals_test SOURCES perceived_goals_test.cpp
+  DEPS backhoe::bench_runner backhoe::bench_trial)

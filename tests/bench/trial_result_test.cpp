@@ -68,6 +68,13 @@ TrialResult full_result() {
   r.map_resolution_m = 0.1;
   r.map_source = "perceived";
   r.perception = PerceptionResult{0.5, 0.8, 0.9, 0.85, 1234, 3, {"stereo: few points"}, 12, 17.1};
+  r.goal_source = "perceived";
+  r.perceived_goals =
+      PerceivedGoalsResult{{{"pile.top", {7.55, 0.01, 1.18}, {7.5, 0.0, 1.2}, 0.0548},
+                            {"truck.rim_center", {0.504, -6.5, 2.506}, {0.5, -6.5, 2.5}, 0.0072}},
+                           "",
+                           {"semantics: the truck bed floor is not seen (hidden by the walls)"},
+                           0.45};
   r.seed = 7;
   r.time_limit_s = 10.0;
   r.solved = true;
@@ -153,6 +160,52 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(b.verdict.modes, a.verdict.modes);
   EXPECT_EQ(b.verdict.findings, a.verdict.findings);
   EXPECT_EQ(b.verdict.failure_mode, TrialFailure::kEmptyBucket);
+  EXPECT_EQ(b.goal_source, "perceived");
+  ASSERT_TRUE(b.perceived_goals.has_value());
+  ASSERT_EQ(b.perceived_goals->anchors.size(), 2u);
+  EXPECT_EQ(b.perceived_goals->anchors[1].name, "truck.rim_center");
+  EXPECT_EQ(b.perceived_goals->anchors[0].perceived_W, Eigen::Vector3d(7.55, 0.01, 1.18));
+  EXPECT_EQ(b.perceived_goals->anchors[0].truth_W, Eigen::Vector3d(7.5, 0.0, 1.2));
+  EXPECT_EQ(b.perceived_goals->warnings, a.perceived_goals->warnings);
+}
+
+// Perceived goals that could not be set: the trial failed (no plan) with the reason first.
+TEST(TrialResultCodec, GoalsNotPerceivedAreANoPlanFailureWithTheirReason) {
+  TrialResult r;
+  PhaseResult dig;
+  dig.name = "dig";
+  dig.kind = "dig";
+  dig.message = "goals: not found in the perceived map: pile.top";
+  r.phases.push_back(dig);
+  r.goal_source = "perceived";
+  r.perceived_goals = PerceivedGoalsResult{{}, "not found in the perceived map: pile.top", {}, 0.1};
+  r.verdict = compute_verdict(r);
+  EXPECT_TRUE(r.verdict.failed());
+  EXPECT_EQ(r.verdict.failure_mode, TrialFailure::kNoPlan);
+  ASSERT_FALSE(r.verdict.findings.empty());
+  EXPECT_EQ(r.verdict.findings.front(), "goals: not found in the perceived map: pile.top");
+  const TrialResult b = trial_result_from_json(to_json(r), "t");
+  EXPECT_EQ(b.perceived_goals->failure, r.perceived_goals->failure);
+  EXPECT_EQ(compute_verdict(b).failure_mode, TrialFailure::kNoPlan);
+}
+
+// A version 2 file (no "goals") reads as scene goals; an unknown source is refused by name.
+TEST(TrialResultCodec, GoalsDefaultToTheSceneAndAnUnknownSourceIsRefused) {
+  json j = to_json(full_result());
+  j.erase("goals");
+  j["format_version"] = 2;
+  const TrialResult b = trial_result_from_json(j, "old.json");
+  EXPECT_EQ(b.goal_source, "scene");
+  EXPECT_FALSE(b.perceived_goals.has_value());
+  j["goals"] = {{"source", "oracle"}};
+  EXPECT_THAT([&] { trial_result_from_json(j, "bad.json"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  ::testing::HasSubstr("bad.json.goals.source: 'oracle'")));
+  j["goals"] = {{"source", "perceived"},
+                {"anchors", {{{"name", "pile.top"}, {"truth_W", {1, 2}}}}}};
+  EXPECT_THAT([&] { trial_result_from_json(j, "bad.json"); },
+              ::testing::ThrowsMessage<std::invalid_argument>(
+                  ::testing::HasSubstr("bad.json.goals.anchors[0].truth_W")));
 }
 
 TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
@@ -165,6 +218,8 @@ TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
       [](TrialResult* r) { r->execution->peak_torque_ratio(3) = 0.0; },
       [](TrialResult* r) { r->perception->robot_leak_voxels = 0; },
       [](TrialResult* r) { r->planner_params["range"] = "1"; },
+      [](TrialResult* r) { r->perceived_goals->anchors[0].perceived_W.z() += 0.01; },
+      [](TrialResult* r) { r->perceived_goals->anchors[1].error_m = 0.5; },
       [](TrialResult* r) { r->verdict.findings.pop_back(); },
   };
   for (size_t i = 0; i < mutations.size(); ++i) {
