@@ -77,6 +77,9 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
       args.insert(args.end(), {"--scan-sweep", number_text(t.collision.scan_sweep_deg),
                                "--scan-frames", std::to_string(t.collision.scan_frames)});
     }
+    if (t.collision.goals == GoalSource::kPerceived) {
+      args.insert(args.end(), {"--goals", to_text(t.collision.goals)});
+    }
   }
   if (!spec.task.empty()) args.insert(args.end(), {"--task", spec.task});
   for (const auto& [k, v] : t.planner.params) args.insert(args.end(), {"--param", k + "=" + v});
@@ -297,6 +300,7 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
        {"map_resolution_m", t.collision.map_resolution_m},
        {"scan_sweep_deg", t.collision.scan_sweep_deg},
        {"scan_frames", t.collision.scan_frames},
+       {"goals", to_text(t.collision.goals)},
        {"hydraulics", t.hydraulics},
        {"dig", t.soil ? "soil" : "filled"},
        {"execute", spec.execute},

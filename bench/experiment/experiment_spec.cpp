@@ -108,7 +108,9 @@ std::string CollisionSetting::label() const {
   const std::string scan = scan_sweep_deg > 0.0 ? "-scan" + number_text(scan_sweep_deg) + "x" +
                                                       std::to_string(scan_frames)
                                                 : "";
-  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan;
+  const std::string goal = goals == GoalSource::kPerceived ? "-goals-perceived" : "";
+  return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan +
+         goal;
 }
 
 double ExperimentSpec::resolved_wall_s() const {
@@ -225,7 +227,7 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
     const YAML::Node c = root["collision"];
     if (!c.IsSequence() || c.size() == 0) fail(path, c, "collision: expected a list");
     for (const auto& e : c) {
-      check_keys(path, e, {"backend", "map", "resolution", "scan"}, "collision");
+      check_keys(path, e, {"backend", "map", "resolution", "scan", "goals"}, "collision");
       CollisionSetting setting;
       const std::string backend =
           e["backend"] ? as<std::string>(path, e["backend"], "backend", "text") : "exact";
@@ -258,6 +260,19 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
                  " to " + number_text(kMaxMapResolutionM));
       }
       if (e["scan"]) read_scan(path, e["scan"], &setting);
+      if (e["goals"]) {
+        const std::string goals = as<std::string>(path, e["goals"], "goals", "text");
+        const std::optional<GoalSource> parsed_goals = goal_source_from_text(goals);
+        if (!parsed_goals)
+          fail(path, e["goals"], "goals '" + goals + "': expected scene or perceived");
+        setting.goals = *parsed_goals;
+        if (setting.goals == GoalSource::kPerceived &&
+            setting.map_source != MapSource::kPerceived) {
+          fail(path, e["goals"],
+               "goals: perceived goals are found in the perceived map: expected map: perceived "
+               "(with backend octree or fast)");
+        }
+      }
       if (!uses_map(setting.backend)) setting = CollisionSetting{};  // map settings unused
       for (const CollisionSetting& other : spec.collision) {
         if (other.label() == setting.label()) {
@@ -543,6 +558,8 @@ json experiment_identity(const ExperimentSpec& spec) {
     if (c.scan_sweep_deg > 0.0) {
       collision.back()["scan"] = {{"sweep_deg", c.scan_sweep_deg}, {"frames", c.scan_frames}};
     }
+    // Named only where perceived (older experiments keep their identity).
+    if (c.goals == GoalSource::kPerceived) collision.back()["goals"] = to_text(c.goals);
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.
   json seeds;

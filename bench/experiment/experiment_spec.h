@@ -41,8 +41,12 @@ struct CollisionSetting {
   /// in the cycle; 0: one frame at the start pose.
   double scan_sweep_deg = 0.0;
   int scan_frames = 12;
-  /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12", ...: used in trial ids
-  /// and OMPL experiment names.
+  /// `goals: perceived` (`run --goals perceived`, a perceived map only): the phase goals from
+  /// the semantics of the perceived map; kScene (the key absent): the scene file's anchors.
+  GoalSource goals = GoalSource::kScene;
+  /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12",
+  /// "octree-perceived-0.1-scan180x12-goals-perceived", ...: used in trial ids and OMPL
+  /// experiment names.
   std::string label() const;
 };
 

@@ -127,6 +127,41 @@ TEST_F(ExperimentBudget, AScanBeforeTheTaskIsACollisionSettingOfAPerceivedMap) {
               HasSubstr("sweep"));
 }
 
+TEST_F(ExperimentBudget, PerceivedGoalsAreACollisionSettingOfAPerceivedMap) {
+  const ExperimentSpec spec = load(
+      "collision: [{backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180}},\n"
+      "            {backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180},\n"
+      "             goals: perceived},\n"
+      "            {backend: fast, map: perceived, goals: scene}]");
+  ASSERT_EQ(spec.collision.size(), 3u);
+  EXPECT_EQ(spec.collision[0].goals, GoalSource::kScene);
+  EXPECT_EQ(spec.collision[0].label(), "octree-perceived-0.1-scan180x12");  // as before
+  EXPECT_EQ(spec.collision[1].goals, GoalSource::kPerceived);
+  EXPECT_EQ(spec.collision[1].label(), "octree-perceived-0.1-scan180x12-goals-perceived");
+  EXPECT_EQ(spec.collision[2].label(), "fast-perceived-0.1");  // scene goals: the old label
+  const std::vector<TrialSpec> trials = expand_trials(spec);
+  ASSERT_EQ(trials.size(), 3u);
+  EXPECT_EQ(trials[1].experiment_key,
+            "truck_loading/octree-perceived-0.1-scan180x12-goals-perceived/ideal");
+  // The identity names the goals only where perceived (older experiments keep theirs).
+  const nlohmann::json identity = experiment_identity(spec);
+  EXPECT_FALSE(identity["collision"][0].contains("goals"));
+  EXPECT_EQ(identity["collision"][1]["goals"], "perceived");
+  EXPECT_FALSE(identity["collision"][2].contains("goals"));
+  const auto message = [&](const std::string& line) {
+    try {
+      load(line);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("collision: [{backend: octree, map: oracle, goals: perceived}]"),
+              HasSubstr("goals: perceived goals are found in the perceived map"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, goals: truth}]"),
+              HasSubstr("goals 'truth': expected scene or perceived"));
+}
+
 // A run of paper.yaml's shape (3 scenes x 12 planners x 20 seeds) whose planners differ 60-fold
 // in trial duration, slowest first in the expansion (as the DMP is), with a seeded +-30 %
 // spread per trial; two jobs, list-scheduled in launch order.
