@@ -378,7 +378,7 @@ std::optional<TruckPose> truck_pose(const Truck& t, const Eigen::Vector3d& robot
   const Eigen::Vector2d o = face.centroid_W.head<2>();
   std::vector<double> fu;
   for (const auto& p : face_pts) fu.push_back(u.dot(to_eigen(p).head<2>() - o));
-  const double lo = percentile(fu, 0.01), hi = percentile(fu, 0.99);
+  const double lo = percentile(fu, 0.002), hi = percentile(fu, 0.998);
   const double length = t.bed_length_m + t.cab_gap_m + t.cab_length_m;
   const double width = std::max(t.bed_width_m, t.cab_width_m);
   const double rim_type = t.bed_floor_height_m + t.wall_height_m;

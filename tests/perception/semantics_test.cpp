@@ -32,8 +32,10 @@ SceneSemantics perceive(const Scene& world, const Scene& prior, bool scan) {
   std::cout << world.name << (scan ? ", scan" : ", one frame") << ": " << total_points(m.cloud)
             << " points\n";
   for (const PerceivedAnchor& a : sem.anchors) {
-    std::cout << "  " << a.name << " at " << a.point_W.transpose() << ", error against '"
-              << prior.name << "' " << a.error_m() << " m\n";
+    std::cout << "  " << a.name << " at " << a.point_W.transpose() << ": error "
+              << (a.point_W - world.anchor_point(a.name)).norm() << " m";
+    if (&world != &prior) std::cout << " (" << a.error_m() << " m from the file's)";
+    std::cout << "\n";
   }
   for (const std::string& w : sem.warnings) std::cout << "  warning: " << w << "\n";
   return sem;
@@ -47,13 +49,16 @@ double error_against(const SceneSemantics& sem, const Scene& world, const std::s
            : std::numeric_limits<double>::infinity();
 }
 
-void expect_targets(const Scene& world, const SceneSemantics& sem) {
+// The targets; `trench_ends_m` bounds the trench's start and end (its centre has the target).
+void expect_targets(const Scene& world, const SceneSemantics& sem,
+                    double trench_ends_m = kCentreTarget_m) {
   for (const Pile& p : world.terrain.piles) {
     EXPECT_LT(error_against(sem, world, p.name + ".top"), kCentreTarget_m) << p.name;
   }
   for (const Trench& t : world.terrain.trenches) {
-    for (const char* point : {".center", ".start", ".end"}) {
-      EXPECT_LT(error_against(sem, world, t.name + point), kCentreTarget_m) << t.name << point;
+    EXPECT_LT(error_against(sem, world, t.name + ".center"), kCentreTarget_m) << t.name;
+    for (const char* point : {".start", ".end"}) {
+      EXPECT_LT(error_against(sem, world, t.name + point), trench_ends_m) << t.name << point;
     }
   }
   if (world.truck) {
@@ -107,7 +112,10 @@ TEST(Semantics, APileMovedAndATruckTurnedSideOnAreFoundWhereTheyAre) {
   EXPECT_LT(std::abs(sem.truck.yaw_rad), 0.05);  // the cab's end found: +x
 }
 
-// A trench dug on a diagonal, shorter and shallower than the file says.
+// A trench dug on a diagonal, shorter and shallower than the file says. Its ends are bounded
+// at 0.2 m, not the centre's 0.15 m: the terrain is a heightfield on a 0.2 m grid (its cell's
+// diagonal is 0.28 m), so a diagonal trench's square ends are a staircase in the world the
+// sensors see (measured: start 0.147 m, end 0.095 m, centre 0.118 m).
 TEST(Semantics, ADiagonalTrenchIsFoundWhereItIs) {
   const Scene prior = shipped("trench_digging.yaml");
   Scene world = prior;
@@ -118,7 +126,7 @@ TEST(Semantics, ADiagonalTrenchIsFoundWhereItIs) {
   t.depth_m = 1.1;
   const SceneSemantics sem = perceive(world, prior, true);
   EXPECT_GT((prior.anchor_point("trench.end") - world.anchor_point("trench.end")).norm(), 1.0);
-  expect_targets(world, sem);
+  expect_targets(world, sem, 0.2);
 }
 
 TEST(Semantics, AnEmptyCloudFindsNothingAndSaysSo) {
