@@ -111,6 +111,13 @@ nlohmann::json semantics_json(const SceneSemantics& sem, const Scene& scene,
                  {"rim_height_m", sem.truck.rim_height_m},
                  {"rim_height_error_m", sem.truck.rim_height_error_m},
                  {"center_error_m", sem.truck.center_error_m}};
+  for (const PerceivedAnchor& a : sem.anchors) {
+    js["anchors"].push_back({{"name", a.name},
+                             {"perceived_W", {a.point_W.x(), a.point_W.y(), a.point_W.z()}},
+                             {"truth_W", {a.truth_W.x(), a.truth_W.y(), a.truth_W.z()}},
+                             {"error_m", a.error_m()}});
+    text << "anchor " << a.name << ": error " << a.error_m() << " m\n";
+  }
   js["warnings"] = sem.warnings;
   if (scene.truck) {
     text << "truck: " << (sem.truck.found ? "found" : "not found") << ", " << sem.truck.walls.size()

@@ -474,6 +474,14 @@ std::string report_markdown(const TrialResult& r) {
           << (violated.empty() ? "none" : violated) << " |\n";
   }
   if (r.execution) table << "\n" << execution_summary_line(*r.execution) << "\n";
+  if (r.perceived_goals) {
+    table << "\ngoals perceived";
+    for (const GoalAnchorResult& a : r.perceived_goals->anchors) {
+      table << ", " << a.name << " " << fixed(a.error_m, 3) << " m from the scene's";
+    }
+    if (!r.perceived_goals->failure.empty()) table << "; " << r.perceived_goals->failure;
+    table << "\n";
+  }
   std::ostringstream report;
   report << "# " << r.scene_name << " / " << r.task << " with " << r.planner << "\n\nseed "
          << r.seed << ", planning on collision backend " << r.collision_backend

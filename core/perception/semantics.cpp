@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <utility>
 
 namespace backhoe {
@@ -119,6 +120,12 @@ int closest_cluster(const Cloud& cloud, const std::vector<pcl::PointIndices>& cl
 
 namespace {
 
+std::string metres(double v) {
+  std::ostringstream os;
+  os << v << " m";
+  return os.str();
+}
+
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
@@ -190,7 +197,7 @@ void estimate_pile(const Scene& scene, const PlaneEstimate& g, const Cloud& abov
   const int i = closest_cluster(above, above_clusters, top.head<2>(), s.search_radius_m);
   if (i < 0) {
     warnings->push_back("semantics: pile '" + est.name + "': nothing above the ground within " +
-                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
+                        metres(s.search_radius_m) + " of where the scene file has it");
     return;
   }
   const Cloud::Ptr pile = subset(above, above_clusters[static_cast<size_t>(i)].indices);
@@ -290,7 +297,7 @@ void estimate_trench(const Scene& scene, const Cloud& ground_pts, const Cloud& b
   const int i = closest_cluster(below, below_clusters, center.head<2>(), s.search_radius_m);
   if (i < 0) {
     warnings->push_back("semantics: trench '" + est.name + "': nothing below the ground within " +
-                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
+                        metres(s.search_radius_m) + " of where the scene file has it");
     return;
   }
   const Cloud::Ptr trench = subset(below, below_clusters[static_cast<size_t>(i)].indices);
@@ -452,7 +459,7 @@ void estimate_truck(const Scene& scene, const Cloud& above,
   const int i = closest_cluster(above, above_clusters, bed_center.head<2>(), s.search_radius_m);
   if (i < 0) {
     warnings->push_back("semantics: truck '" + t.name + "': nothing above the ground within " +
-                        std::to_string(s.search_radius_m) + " m of where the scene file has it");
+                        metres(s.search_radius_m) + " of where the scene file has it");
     return;
   }
   const Cloud::Ptr truck = subset(above, above_clusters[static_cast<size_t>(i)].indices);
