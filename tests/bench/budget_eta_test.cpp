@@ -4,6 +4,7 @@
 // where the old estimate (mean rate in expansion order) is not.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -28,8 +29,11 @@ using ::testing::HasSubstr;
 class ExperimentBudget : public ::testing::Test {
  protected:
   void SetUp() override {
+    // One folder per test process: CTest runs this suite's tests as parallel processes, which
+    // share GoogleTest's random seed (and other checkouts on the machine may run them too).
     dir_ = fs::temp_directory_path() /
-           ("budget_eta_test_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+           ("budget_eta_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
