@@ -3,6 +3,7 @@
 // reason; the sequencer's anchor points.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -27,7 +28,9 @@ std::string scene_path(const std::string& file) {
 }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("backhoe_perceived_goals_" + name);
+  // The pid: other checkouts on the machine may run this test at the same time.
+  const fs::path dir = fs::temp_directory_path() /
+                       ("backhoe_perceived_goals_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -127,6 +130,7 @@ TEST(PerceivedGoals, NeedAPerceivedMapAndAKnownSource) {
   EXPECT_THAT([&] { run_trial(o); }, ThrowsMessage<std::invalid_argument>(HasSubstr(
                                          "--goals perceived without --map-source perceived")));
   EXPECT_FALSE(fs::exists(o.out_dir));
+  fs::remove_all(fs::path(o.out_dir).parent_path());
   EXPECT_EQ(parse_goals_flag("scene"), GoalSource::kScene);
   EXPECT_EQ(parse_goals_flag("perceived"), GoalSource::kPerceived);
   EXPECT_THAT([] { parse_goals_flag("truth"); },
