@@ -61,6 +61,11 @@ class RunCommand final : public Command {
     run->add_flag("--monitor", o.monitor,
                   "With --in-loop-hz: check the executing phase's remaining path on the map at "
                   "every frame; where it has become invalid, stop and replan the phase");
+    run->add_option("--goals", goals_text_,
+                    "Where the phase goals come from: scene (the scene file's truck, pile and "
+                    "trench poses) or perceived (found by segmenting the perceived map; needs "
+                    "--map-source perceived; the scene's poses then only score, and result.json "
+                    "records each perceived anchor's error)");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "
                     "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");
@@ -98,6 +103,7 @@ class RunCommand final : public Command {
     }
     options_.backend = parse_backend_flag(backend_text_);
     options_.map_source = parse_map_source_flag(map_source_text_, options_.backend);
+    options_.goals = parse_goals_flag(goals_text_);
     const TrialSummary summary = run_trial(options_);
     std::cout << summary.text;
     return 0;
@@ -109,6 +115,7 @@ class RunCommand final : public Command {
   std::string perturbation_text_;
   std::string backend_text_ = "exact";
   std::string map_source_text_ = "oracle";
+  std::string goals_text_ = "scene";
 };
 
 }  // namespace

@@ -47,9 +47,12 @@ struct CollisionSetting {
   /// With in_loop: execution monitoring (`run --monitor`): stop and replan a phase whose rest
   /// has become invalid on the updated map.
   bool monitor = false;
+  /// `goals: perceived` (`run --goals perceived`, a perceived map only): the phase goals from
+  /// the semantics of the perceived map; kScene (the key absent): the scene file's anchors.
+  GoalSource goals = GoalSource::kScene;
   /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12",
-  /// "octree-perceived-0.1-scan180x12-loop2hz", "...-loop2hz-monitor": used in trial ids
-  /// and OMPL experiment names.
+  /// "octree-perceived-0.1-scan180x12-loop2hz", "...-loop2hz-monitor", "...-goals-perceived":
+  /// used in trial ids and OMPL experiment names.
   std::string label() const;
 };
 

@@ -61,6 +61,7 @@ void MapFusion::add_frame(const Eigen::Vector4d& q, uint64_t frame_seed,
   const FrameResult r = pipeline_.process(frame);
   perception_s_ += r.times.total_s;
   map_points_ += total_points(r.filtered);
+  cloud_.insert(cloud_.end(), r.filtered.begin(), r.filtered.end());
   warnings_.insert(warnings_.end(), r.warnings.begin(), r.warnings.end());
   ++frames_;
 }
@@ -96,6 +97,8 @@ PerceivedMap MapFusion::finish(const Eigen::Vector4d& q) {
   out.simulation_s = simulation_s_;
   out.perception_s = perception_s_;
   out.map_points = map_points_;
+  out.cloud = std::move(cloud_);
+  cloud_.clear();
   out.warnings = std::move(warnings_);
   out.accuracy = accuracy(q);
   out.map = std::move(pipeline_.map());

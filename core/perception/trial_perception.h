@@ -23,7 +23,10 @@ struct PerceivedMap {
   double perception_s = 0.0;  ///< the pipeline, raw scans and images to the updated map [s]
   MapAccuracy accuracy;       ///< against the ground truth at the map resolution
   double iou() const { return accuracy.all.iou(); }
-  size_t map_points = 0;              ///< points that went into the map
+  size_t map_points = 0;  ///< points that went into the map
+  /// Every frame's self-filtered cloud (what went into the map), in W: what the semantics
+  /// (core/perception/semantics.h) segment.
+  FusedCloud cloud;
   std::vector<std::string> warnings;  ///< the pipeline's (a dead sensor, dropped values, ...)
 };
 
@@ -84,6 +87,8 @@ class MapFusion {
   double perception_s() const { return perception_s_; }  ///< the pipeline, over every frame [s]
   double simulation_s() const { return simulation_s_; }  ///< the sensor simulation [s]
   size_t map_points() const { return map_points_; }
+  /// Every frame's self-filtered cloud so far, in W (PerceivedMap::cloud).
+  const FusedCloud& cloud() const { return cloud_; }
   const std::vector<std::string>& warnings() const { return warnings_; }
   /// The map and its accuracy at q (as perceive_scan returns them); the fusion is left empty.
   PerceivedMap finish(const Eigen::Vector4d& q);
@@ -95,6 +100,7 @@ class MapFusion {
   int frames_ = 0;
   double perception_s_ = 0.0, simulation_s_ = 0.0;
   size_t map_points_ = 0;
+  FusedCloud cloud_;
   std::vector<std::string> warnings_;
 };
 
