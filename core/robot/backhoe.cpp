@@ -757,6 +757,7 @@ Backhoe Backhoe::from_urdf_string(const std::string& xml, const std::string& sou
   check_moving_links_have_shapes(robot.shapes_, links, robot.joint_names_, lines, src);
 
   robot.compute_planar_model();
+  robot.compute_limit_cones();
   return robot;
 }
 
@@ -928,7 +929,9 @@ Backhoe::IkCandidates Backhoe::solve_ik(const TaskPose& pose, double swing_hint,
   const double h = d.dot(up);
   const double x0 = d.dot(e_r0_);
   const double y0 = d.dot(e_t0);
-  const double rho = std::hypot(x0, y0);
+  // sqrt, not hypot: a tip position in metres neither overflows nor underflows, and hypot's
+  // care costs a fifth of the IK.
+  const double rho = std::sqrt(x0 * x0 + y0 * y0);
   const double lat = lateral_offset_;
   const double L1 = len_[0], L2 = len_[1], L3 = len_[2];
 
@@ -1007,6 +1010,159 @@ Backhoe::IkCandidates Backhoe::solve_ik(const TaskPose& pose, double swing_hint,
   return out;
 }
 
+void Backhoe::compute_limit_cones() {
+  // The margin keeps the cone test conservative: the directions it reads are products of the
+  // pose's coordinates, good to ~1e-15 rad, and a direction within the margin of a limit goes
+  // on to the exact test (within_limits()'s 1e-9 rad tolerance included).
+  constexpr double kConeMargin = 1e-7;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const double lo = limits_[j].lower_rad, hi = limits_[j].upper_rad;
+    const double mid = 0.5 * (lo + hi);
+    const double half_width = 0.5 * (hi - lo) + 1e-9 + kConeMargin;
+    LimitCone& cone = limit_cones_[j];
+    cone.cos_mid = std::cos(mid);
+    cone.sin_mid = std::sin(mid);
+    cone.all = half_width >= kPi;
+    // Margin for the rounding of (limit + 1e-9 - a) / 2 pi in the general choice.
+    cone.single_turn = (hi - lo) + 2e-9 < kTwoPi - 1e-12;
+    cone.cos_min = cone.all ? -1.0 : std::cos(half_width);
+  }
+  rot_boom_ = {std::cos(alpha0_[0]), -std::sin(alpha0_[0])};
+  rot_stick_ = {std::cos(alpha0_[0] - alpha0_[1]), std::sin(alpha0_[0] - alpha0_[1])};
+  rot_bucket_ = {std::cos(alpha0_[1] - alpha0_[2]), std::sin(alpha0_[1] - alpha0_[2])};
+}
+
+namespace {
+
+/// The direction (x, y) (any length) is inside the cone, or too short to tell: the angle of
+/// (x, y) is within the cone's half width of its middle, i.e. (x, y) . mid >= cos_min |(x, y)|,
+/// compared squared (no square root).
+bool in_cone(double x, double y, double cos_mid, double sin_mid, double cos_min) {
+  const double dot = x * cos_mid + y * sin_mid;
+  const double bound2 = cos_min * cos_min * (x * x + y * y);
+  return cos_min >= 0.0 ? dot >= 0.0 && dot * dot >= bound2 : dot >= 0.0 || dot * dot <= bound2;
+}
+
+/// (a) times (b) as complex numbers: the direction of the sum of their angles.
+std::array<double, 2> rotate(double ax, double ay, double bx, double by) {
+  return {ax * bx - ay * by, ax * by + ay * bx};
+}
+
+}  // namespace
+
+bool Backhoe::solve_ik_within_limits(const TaskPose& pose, const Eigen::Vector4d& ref,
+                                     Eigen::Vector4d* q_out) const {
+  // The candidates, the order and every expression that gives an angle are solve_ik()'s, and
+  // the wrapping and ranking inverse_kinematics()'s, so the answer is theirs to the last bit;
+  // what differs is that a candidate's joints are first checked as directions.
+  const Eigen::Vector3d up = swing_axis_;
+  const Eigen::Vector3d e_t0 = up.cross(e_r0_);
+  const Eigen::Vector3d d = pose.p - swing_point_;
+  const double h = d.dot(up);
+  const double x0 = d.dot(e_r0_);
+  const double y0 = d.dot(e_t0);
+  // sqrt, not hypot: a tip position in metres neither overflows nor underflows, and hypot's
+  // care costs a fifth of the IK.
+  const double rho = std::sqrt(x0 * x0 + y0 * y0);
+  const double lat = lateral_offset_;
+  const double L1 = len_[0], L2 = len_[1], L3 = len_[2];
+  if (rho < std::abs(lat) * (1.0 - kCosineSlack)) return false;
+  if (rho < 1e-12 && std::abs(lat) < 1e-12) return false;  // the swing is free
+  const double rr = std::sqrt(std::max(0.0, rho * rho - lat * lat));
+  const double beta = alpha0_[2] + (pose.psi - psi_offset_);
+  const Eigen::Vector2d u_beta = unit(beta);
+  const Eigen::Vector2d bucket_chord = L3 * u_beta;
+  const double c1 = psi_coeff_[1], c2 = psi_coeff_[2], c3 = psi_coeff_[3];
+  const auto inside = [&](int j, double x, double y) {
+    const LimitCone& cone = limit_cones_[j];
+    return cone.all || in_cone(x, y, cone.cos_mid, cone.sin_mid, cone.cos_min);
+  };
+
+  std::array<Eigen::Vector4d, 4> kept;  // survivors, raw (before wrapping)
+  int num_kept = 0;
+  for (int branch = 0; branch < 2; ++branch) {
+    const double r = branch == 0 ? rr : -rr;
+    const double sx = r * x0 - lat * y0, sy = r * y0 + lat * x0;  // direction of the swing phi
+    if (!inside(0, sx, swing_sign_ * sy)) continue;
+    const Eigen::Vector2d w = Eigen::Vector2d(r, h) - bucket_chord;
+    const Eigen::Vector2d dw = w - p2_;
+    const double D2 = dw.squaredNorm();
+    double c = (D2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2);
+    if (c > 1.0 + kCosineSlack || c < -1.0 - kCosineSlack) continue;
+    c = std::clamp(c, -1.0, 1.0);
+    const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
+    double q0 = 0.0, g = 0.0;
+    bool angles = false;  // q0 and g computed (once per branch, for its first survivor)
+    for (const double sign : {1.0, -1.0}) {
+      const double gy = sign * s;  // (c, gy): direction of the elbow gamma
+      const auto stick = rotate(c, gy, rot_stick_[0], rot_stick_[1]);
+      if (!inside(2, stick[0], c2 * stick[1])) continue;
+      const double vx = L1 + L2 * c, vy = sign * L2 * s;
+      const double ax = vx * dw.x() + vy * dw.y(), ay = vx * dw.y() - vy * dw.x();  // a1
+      const auto boom = rotate(ax, ay, rot_boom_[0], rot_boom_[1]);
+      if (!inside(1, boom[0], c1 * boom[1])) continue;
+      // bucket: beta - a1 - gamma + alpha0[1] - alpha0[2]
+      const auto b1 = rotate(u_beta.x(), u_beta.y(), ax, -ay);
+      const auto b2 = rotate(b1[0], b1[1], c, -gy);
+      const auto bucket = rotate(b2[0], b2[1], rot_bucket_[0], rot_bucket_[1]);
+      if (!inside(3, bucket[0], c3 * bucket[1])) continue;
+      if (!angles) {
+        q0 = swing_sign_ * std::atan2(sy, sx);
+        g = std::acos(c);
+        angles = true;
+      }
+      const double gamma = sign * g;
+      const double a1 = std::atan2(vx * dw.y() - vy * dw.x(), vx * dw.x() + vy * dw.y());
+      Eigen::Vector4d q;
+      q[0] = q0;
+      q[1] = c1 * (a1 - alpha0_[0]);
+      q[2] = c2 * (gamma - (alpha0_[1] - alpha0_[0]));
+      q[3] = c3 * (pose.psi - psi_offset_ - c1 * q[1] - c2 * q[2]);
+      const bool duplicate =
+          std::any_of(kept.begin(), kept.begin() + num_kept, [&](const Eigen::Vector4d& o) {
+            for (int i = 0; i < kNumJoints; ++i) {
+              if (std::abs(wrap_angle(o[i] - q[i])) > 1e-12) return false;
+            }
+            return true;
+          });
+      if (!duplicate) kept[num_kept++] = q;
+    }
+  }
+
+  bool found = false;
+  double best_distance = 0.0;
+  for (int k = 0; k < num_kept; ++k) {
+    Eigen::Vector4d q;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double lo = limits_[i].lower_rad, hi = limits_[i].upper_rad;
+      const double a = wrap_angle(kept[k][i]);
+      // Limits narrower than a turn, a inside them: a is the one multiple (the general choice
+      // below would find k_lo = k_hi = 0 with three divisions).
+      if (limit_cones_[i].single_turn && a >= lo - 1e-9 && a <= hi + 1e-9) {
+        q[i] = a;
+        continue;
+      }
+      const double k_lo = std::ceil((lo - 1e-9 - a) / kTwoPi);
+      const double k_hi = std::floor((hi + 1e-9 - a) / kTwoPi);
+      q[i] =
+          k_lo > k_hi ? a : a + std::clamp(std::round((ref[i] - a) / kTwoPi), k_lo, k_hi) * kTwoPi;
+    }
+    if (!within_limits(q)) continue;
+    double distance = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double dq = i == 0 ? wrap_angle(q[i] - ref[i]) : q[i] - ref[i];
+      const double t = dq / limits_[i].velocity_rad_s;
+      distance += t * t;
+    }
+    if (!found || distance < best_distance) {
+      found = true;
+      best_distance = distance;
+      *q_out = q;
+    }
+  }
+  return found;
+}
+
 IkResult Backhoe::inverse_kinematics(const TaskPose& pose,
                                      const std::optional<Eigen::Vector4d>& q_ref) const {
   IkResult result;
@@ -1036,6 +1192,10 @@ IkResult Backhoe::inverse_kinematics(const TaskPose& pose,
   Eigen::Vector4d ref;
   for (int i = 0; i < kNumJoints; ++i) {
     ref[i] = q_ref ? (*q_ref)[i] : 0.5 * (limits_[i].lower_rad + limits_[i].upper_rad);
+  }
+  if (solve_ik_within_limits(pose, ref, &result.q)) {
+    result.status = IkStatus::kOk;
+    return result;
   }
   std::string why;
   const IkCandidates raw = solve_ik(pose, ref[0], &why);

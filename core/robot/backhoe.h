@@ -208,6 +208,16 @@ class Backhoe {
   /// says why. swing_hint [rad] is used when the swing is undetermined (tip on the swing axis).
   IkCandidates solve_ik(const TaskPose& pose, double swing_hint,
                         std::string* why_unreachable) const;
+  /// The solution inverse_kinematics() returns when the pose has one inside the limits, found
+  /// without the transcendental calls of the candidates the limits reject: every candidate's
+  /// joint directions (cosine, sine) come from products, a candidate whose direction is clearly
+  /// outside a joint's limits is dropped before any atan2 or acos, and the survivors are
+  /// computed, wrapped and ranked with exactly the expressions of the general path. False
+  /// (nothing written) when the pose is unreachable, the swing is free or no survivor is inside
+  /// the limits: the general path then decides and explains.
+  bool solve_ik_within_limits(const TaskPose& pose, const Eigen::Vector4d& ref,
+                              Eigen::Vector4d* q) const;
+  void compute_limit_cones();
 
   std::string name_;
   std::string source_;
@@ -232,6 +242,18 @@ class Backhoe {
   std::array<double, 3> alpha0_{};                   ///< link directions in the arm plane at q = 0
   Eigen::Vector4d psi_coeff_ = Eigen::Vector4d::Zero();
   double psi_offset_ = 0.0;
+  /// Joint limits as cones of directions: the angle a is inside [lower, upper] (modulo 2 pi,
+  /// with a margin) when (cos a, sin a) . (cos mid, sin mid) >= cos_min; `all` when the limits
+  /// span a full turn.
+  struct LimitCone {
+    double cos_mid = 1.0, sin_mid = 0.0, cos_min = -1.0;
+    bool all = true;
+    bool single_turn = false;  ///< upper - lower (with the tolerance) is less than a turn
+  };
+  std::array<LimitCone, kNumJoints> limit_cones_{};
+  /// Constant rotations of the fast IK: unit(-alpha0[0]), unit(alpha0[0] - alpha0[1]),
+  /// unit(alpha0[1] - alpha0[2]) as (cos, sin).
+  std::array<double, 2> rot_boom_{}, rot_stick_{}, rot_bucket_{};
 };
 
 /// Wraps an angle to (-pi, pi].

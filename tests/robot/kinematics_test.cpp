@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
 #include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -185,6 +187,86 @@ TEST_P(KinematicsTest, IkWithoutReferencePicksTheSolutionNearestMidLimits) {
       }
     }
   }
+}
+
+/// inverse_kinematics() as the general solver defines it, written again from the public API:
+/// of the solutions inverse_kinematics_all() gives, each joint moved by the multiple of 2 pi
+/// inside its limits nearest the reference, the one inside the limits with the smallest
+/// velocity-weighted distance to `ref` (the first of equals). Empty when none is inside.
+std::optional<Eigen::Vector4d> reference_ik(const Backhoe& r, const TaskPose& pose,
+                                            const Eigen::Vector4d& ref) {
+  std::optional<Eigen::Vector4d> best;
+  double best_distance = 0.0;
+  for (const Eigen::Vector4d& s : r.inverse_kinematics_all(pose)) {
+    Eigen::Vector4d q;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double lo = r.limits()[i].lower_rad, hi = r.limits()[i].upper_rad;
+      const double k_lo = std::ceil((lo - 1e-9 - s[i]) / (2 * kPi));
+      const double k_hi = std::floor((hi + 1e-9 - s[i]) / (2 * kPi));
+      q[i] = k_lo > k_hi
+                 ? s[i]
+                 : s[i] + std::clamp(std::round((ref[i] - s[i]) / (2 * kPi)), k_lo, k_hi) * 2 * kPi;
+    }
+    if (!r.within_limits(q)) continue;
+    double distance = 0.0;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double dq = i == 0 ? wrap_angle(q[i] - ref[i]) : q[i] - ref[i];
+      distance += std::pow(dq / r.limits()[i].velocity_rad_s, 2);
+    }
+    if (!best || distance < best_distance) {
+      best = q;
+      best_distance = distance;
+    }
+  }
+  return best;
+}
+
+TEST_P(KinematicsTest, IkGivesTheGeneralSolversSolutionOnRandomPosesAndReferences) {
+  // The IK drops the candidates the limits reject before computing their angles; its answers
+  // must stay the general solver's. Configurations in and around the limits (joints exactly at
+  // a limit a quarter of the time, a fifth of them beyond the limits), psi given modulo 2 pi,
+  // references anywhere in the limits or none.
+  const Backhoe& r = robot();
+  std::mt19937_64 rng(424242);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int ok = 0, out_of_limits = 0;
+  for (int n = 0; n < 20000; ++n) {
+    Eigen::Vector4d q;
+    const bool beyond = n % 5 == 4;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double lo = r.limits()[i].lower_rad, hi = r.limits()[i].upper_rad;
+      const double u = unit(rng);
+      const double span = beyond ? 1.3 : 1.0;
+      q[i] = u < 0.125 ? lo : u < 0.25 ? hi : lo + (hi - lo) * (0.5 + span * (unit(rng) - 0.5));
+    }
+    TaskPose pose = r.task_pose(q);
+    pose.psi += 2 * kPi * std::floor(3 * unit(rng) - 1);
+    const bool with_ref = n % 3 != 0;
+    Eigen::Vector4d ref;
+    for (int i = 0; i < kNumJoints; ++i) {
+      const double lo = r.limits()[i].lower_rad, hi = r.limits()[i].upper_rad;
+      ref[i] = with_ref ? lo + (hi - lo) * unit(rng) : 0.5 * (lo + hi);
+    }
+    const IkResult ik = with_ref ? r.inverse_kinematics(pose, ref) : r.inverse_kinematics(pose);
+    const std::optional<Eigen::Vector4d> expected = reference_ik(r, pose, ref);
+    ASSERT_EQ(ik.ok(), expected.has_value())
+        << "sample " << n << " q = " << q.transpose() << ": " << ik.message;
+    if (!expected) {
+      EXPECT_NE(ik.status, IkStatus::kOk);
+      ++out_of_limits;
+      continue;
+    }
+    ++ok;
+    ASSERT_LT((ik.q - *expected).cwiseAbs().maxCoeff(), 1e-12)
+        << std::setprecision(17) << "sample " << n << " q = " << q.transpose()
+        << "\nik = " << ik.q.transpose() << "\nexpected = " << expected->transpose();
+    const TaskPose back = r.task_pose(ik.q);
+    ASSERT_LT((back.p - pose.p).norm(), 1e-9) << "sample " << n;
+    ASSERT_LT(std::abs(wrap_angle(back.psi - pose.psi)), 1e-9) << "sample " << n;
+  }
+  // Both paths are exercised: solutions inside the limits and poses only reachable outside.
+  EXPECT_GT(ok, 15000);
+  EXPECT_GT(out_of_limits, 100);
 }
 
 TEST_P(KinematicsTest, PsiIsLinearAndMatchesTheTipFrame) {
