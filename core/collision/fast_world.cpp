@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/collision/fast_math.h"
 #include "core/collision/link_shapes_fcl.h"
 
 namespace backhoe {
@@ -124,7 +125,16 @@ struct FastWorld::Impl {
   std::array<Eigen::Isometry3d, kNumLinks> X_PJ;            // joint frame of link i in its parent
   std::array<Eigen::Vector3d, kNumLinks> axis_J;
   Pose3f X_WL0_f;
-  float joint_r[kNumLinks][9], joint_t[kNumLinks][3], axis_f[kNumLinks][3];
+  float joint_r[kNumLinks][9], joint_t[kNumLinks][3];
+  // R_PJ K and R_PJ K^2 (K the cross-product matrix of the joint axis), row-major.
+  float joint_rk[kNumLinks][9], joint_rkk[kNumLinks][9];
+  // Bound [m] of the float FK's position error (sincos_lanes, products), added to every
+  // sphere's radius so the float poses never make a sphere look free that is not.
+  float fk_pad = 0.0f;
+  std::vector<float> centre_norm;  // |c_L| of every sphere node [m]
+  // lever[link][j]: the sum of the joint origins' offsets from joint j's origin to the link's
+  // origin along the chain [m] (0 for joints after the link).
+  double lever[kNumLinks][kNumJoints + 1] = {};
   std::vector<int> env_shapes;  // shapes tested against the map (not the undercarriage)
   std::vector<std::pair<int, int>> self_pairs;
   std::vector<char> bucket;
@@ -161,26 +171,15 @@ struct FastWorld::Impl {
       for (int l = 0; l < W; ++l) X->t[0][k][l] = X_WL0_f.t[k];
     }
     for (int i = 1; i < kNumLinks; ++i) {
-      float m[9][W];  // R_PJ * Rot(axis, q)
+      float m[9][W];  // R_PJ * Rot(axis, q) = R_PJ (I + sin q K + (1 - cos q) K^2), Rodrigues
       const float* a = joint_r[i];
       if (i <= kNumJoints) {
-        const float x = axis_f[i][0], y = axis_f[i][1], z = axis_f[i][2];
         float s[W], c[W];
-        for (int l = 0; l < W; ++l) {
-          s[l] = std::sin(q[i - 1][l]);
-          c[l] = std::cos(q[i - 1][l]);
-        }
-        for (int l = 0; l < W; ++l) {
-          const float t = 1.0f - c[l];
-          const float rot[9] = {t * x * x + c[l],     t * x * y - s[l] * z, t * x * z + s[l] * y,
-                                t * x * y + s[l] * z, t * y * y + c[l],     t * y * z - s[l] * x,
-                                t * x * z - s[l] * y, t * y * z + s[l] * x, t * z * z + c[l]};
-          for (int r = 0; r < 3; ++r) {
-            for (int k = 0; k < 3; ++k) {
-              m[3 * r + k][l] =
-                  a[3 * r] * rot[k] + a[3 * r + 1] * rot[3 + k] + a[3 * r + 2] * rot[6 + k];
-            }
-          }
+        sincos_lanes(q[i - 1], s, c, W);
+        const float* p1 = joint_rk[i];
+        const float* p2 = joint_rkk[i];
+        for (int k = 0; k < 9; ++k) {
+          for (int l = 0; l < W; ++l) m[k][l] = a[k] + s[l] * p1[k] + (1.0f - c[l]) * p2[k];
         }
       } else {
         for (int k = 0; k < 9; ++k) {
@@ -222,9 +221,14 @@ struct FastWorld::Impl {
   // in every lane skips its subtree; the lanes where it is not descend. Returns the lanes in
   // which some leaf is not certainly free (stopping at the first such leaf: early exit), and
   // that leaf in *leaf_hit when given.
+  //
+  // grow_m + grow_per_m * |c_L| is added to every node's radius (c_L its centre in the link
+  // frame): a motion's bound of the node's displacement (motion_growth()), 0 for a single
+  // configuration.
   template <int W>
   Mask shape_hits(const PosesW<W>& X, int s, const DistanceField& f, Mask mask,
-                  int* leaf_hit = nullptr) const {
+                  int* leaf_hit = nullptr, float grow_m = 0.0f, float grow_per_m = 0.0f,
+                  int max_nodes = std::numeric_limits<int>::max()) const {
     const auto& R = X.r[link_of(s)];
     const auto& T = X.t[link_of(s)];
     const SphereModel::Shape& shape = model.shapes[s];
@@ -240,6 +244,7 @@ struct FastWorld::Impl {
     const float* mz = model.z.data();
     for (int i = shape.root; i < shape.end;) {
       while (top > 0 && i >= stack[top - 1].end) cur = stack[--top].mask;
+      if (--max_nodes < 0) return cur;  // out of budget: the lanes left are not known free
       float wx[W], wy[W], wz[W];
       for (int l = 0; l < W; ++l) {
         wx[l] = R[0][l] * mx[i] + R[1][l] * my[i] + R[2][l] * mz[i] + T[0][l];
@@ -247,7 +252,7 @@ struct FastWorld::Impl {
         wz[l] = R[6][l] * mx[i] + R[7][l] * my[i] + R[8][l] * mz[i] + T[2][l];
       }
       Mask hit = 0;
-      const float radius = model.r[i];
+      const float radius = model.r[i] + fk_pad + grow_m + grow_per_m * centre_norm[i];
       for (int l = 0; l < W; ++l) {
         if ((cur >> l) & 1u) {
           hit |= f.sphere_free(wx[l], wy[l], wz[l], radius) ? 0u : (1u << l);
@@ -274,7 +279,7 @@ struct FastWorld::Impl {
     for (int i = shape.root; i < shape.end;) {
       float c[3];
       X.apply(Eigen::Vector3f(model.x[i], model.y[i], model.z[i]), c);
-      const float lb = f.lower_bound(c[0], c[1], c[2]) - model.r[i];
+      const float lb = f.lower_bound(c[0], c[1], c[2]) - model.r[i] - fk_pad;
       if (lb >= best) {
         i = model.skip[i];
       } else {
@@ -299,7 +304,7 @@ struct FastWorld::Impl {
       float ca[3], cb[3];
       Xa.apply(Eigen::Vector3f(model.x[na], model.y[na], model.z[na]), ca);
       Xb.apply(Eigen::Vector3f(model.x[nb], model.y[nb], model.z[nb]), cb);
-      const float d = std::sqrt(dist2(ca, cb)) - model.r[na] - model.r[nb];
+      const float d = std::sqrt(dist2(ca, cb)) - model.r[na] - model.r[nb] - 2.0f * fk_pad;
       if (d >= best) continue;
       const bool leaf_a = model.is_leaf(na), leaf_b = model.is_leaf(nb);
       if (leaf_a && leaf_b) {
@@ -327,7 +332,8 @@ struct FastWorld::Impl {
   // slack, so rounding never hides a contact FCL reports), anything else by their leaves.
   bool pair_touches(const LinkPoses3f& X, int a, int b) const {
     if (is_box[a] && is_box[b]) {
-      return obb_overlap(world_box(X[link_of(a)], a), world_box(X[link_of(b)], b), 1e-5f);
+      return obb_overlap(world_box(X[link_of(a)], a), world_box(X[link_of(b)], b),
+                         1e-5f + 2.0f * fk_pad);
     }
     constexpr float kTouch_m = 1e-5f;
     return pair_clearance(X, a, b, kTouch_m, true) < kTouch_m;
@@ -337,7 +343,7 @@ struct FastWorld::Impl {
   // vectorised pass, per pair their distance, the exact test only in the lanes where they
   // overlap.
   template <int W>
-  Mask self_hits(const PosesW<W>& X, Mask mask) const {
+  Mask self_hits(const PosesW<W>& X, Mask mask, const Mask* pair_masks = nullptr) const {
     constexpr float kTouch_m = 1e-5f;
     constexpr int kMaxShapes = 32;
     float c[kMaxShapes][3][W];
@@ -352,8 +358,12 @@ struct FastWorld::Impl {
         }
       }
     }
-    for (const auto& [a, b] : self_pairs) {
-      const float reach = model.r[model.shapes[a].root] + model.r[model.shapes[b].root] + kTouch_m;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      const Mask pair_mask = pair_masks != nullptr ? mask & pair_masks[p] : mask;
+      if (pair_mask == 0) continue;
+      const auto [a, b] = self_pairs[p];
+      const float reach =
+          model.r[model.shapes[a].root] + model.r[model.shapes[b].root] + kTouch_m + 2.0f * fk_pad;
       Mask near = 0;
       for (int l = 0; l < W; ++l) {
         float d2 = 0.0f;
@@ -362,7 +372,7 @@ struct FastWorld::Impl {
         }
         near |= d2 < reach * reach ? (1u << l) : 0u;
       }
-      near &= mask;
+      near &= pair_mask;
       for (int l = 0; near != 0 && l < W; ++l) {
         if (!((near >> l) & 1u)) continue;
         LinkPoses3f lane;
@@ -377,9 +387,12 @@ struct FastWorld::Impl {
   // The lanes of `mask` that are not valid (0: all valid), exiting at the first found. The
   // bucket's shapes go against the field without terrain in the lanes where the allowance
   // (its zone resolved per lane at the lane's tip) lets the bucket touch the terrain.
+  //
+  // With shape_masks / pair_masks (indexed by shape and self pair), shape s is tested only in
+  // the lanes of mask & shape_masks[s] (the others are known free), pair p likewise.
   template <int W>
-  Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask,
-                     const ContactAllowance& allow) const {
+  Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask, const ContactAllowance& allow,
+                     const Mask* shape_masks = nullptr, const Mask* pair_masks = nullptr) const {
     PosesW<W> X;
     fk<W>(q, &X);
     Mask dig = allow.bucket_terrain ? mask : 0u;
@@ -396,21 +409,99 @@ struct FastWorld::Impl {
       dig &= mask;
     }
     for (int s : env_shapes) {
-      if (bucket[s] && obstacles && dig != 0) {
-        if (const Mask hit = shape_hits<W>(X, s, *obstacles, dig)) return hit;
-        if ((mask & ~dig) == 0) continue;
-        if (const Mask hit = shape_hits<W>(X, s, *all, mask & ~dig)) return hit;
-      } else if (const Mask hit = shape_hits<W>(X, s, *all, mask)) {
+      const Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
+      if (lanes == 0) continue;
+      const Mask digging = dig & lanes;
+      if (bucket[s] && obstacles && digging != 0) {
+        if (const Mask hit = shape_hits<W>(X, s, *obstacles, digging)) return hit;
+        if ((lanes & ~digging) == 0) continue;
+        if (const Mask hit = shape_hits<W>(X, s, *all, lanes & ~digging)) return hit;
+      } else if (const Mask hit = shape_hits<W>(X, s, *all, lanes)) {
         return hit;
       }
     }
-    return self_hits<W>(X, mask);
+    return self_hits<W>(X, mask, pair_masks);
   }
 
   bool valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
     float qf[kNumJoints][1];
     for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
     return invalid_lanes<1>(qf, 1u, allow) == 0;
+  }
+
+  // How far a point of link `link` can move while the joints go from qa to qb along the
+  // straight line, from the configuration halfway: each joint j turns by at most h_j = |qb_j -
+  // qa_j| / 2 from there, and moves a point at most h_j times its distance from the joint's
+  // axis, which is at most lever[link][j] + |p_L| (the joint origins' offsets along the chain,
+  // whatever the configuration, plus the point's distance from its link origin). Returns
+  // (grow_m, grow_per_m): the bound is grow_m + grow_per_m |p_L|.
+  // With `from` > 0, the motion relative to link `from` (joints up to `from` move both alike).
+  std::pair<float, float> motion_growth(int link, const Eigen::Vector4d& qa,
+                                        const Eigen::Vector4d& qb, int from = 0) const {
+    double grow = 0.0, per = 0.0;
+    for (int j = from + 1; j <= std::min(link, kNumJoints); ++j) {
+      const double h = 0.5 * std::abs(qb(j - 1) - qa(j - 1));
+      grow += h * lever[link][j];
+      per += h;
+    }
+    // Rounded up so float never shrinks the bound.
+    return {static_cast<float>(grow * (1.0 + 1e-6)), static_cast<float>(per * (1.0 + 1e-6))};
+  }
+
+  // Which shapes and self pairs are free in every configuration of the straight motion qa ->
+  // qb: one FK at the middle, every sphere grown by its displacement bound (motion_growth()),
+  // boxes of a pair separated by more than both displacements. Only the shapes and pairs still
+  // set in *shape_open / *pair_open are tried; the certified ones are cleared. The bucket is
+  // held against the field with terrain unless the allowance lets it dig everywhere (a zone
+  // is resolved per configuration, so its certificate must hold without the allowance).
+  // Nodes a shape's certificate may visit: near a surface the grown spheres are not free and
+  // a deeper walk would cost more than the checks it saves.
+  static constexpr int kCertifyNodes = 8;
+  void certify_motion(const Eigen::Vector4d& qa, const Eigen::Vector4d& qb,
+                      const ContactAllowance& allow, char* shape_open, char* pair_open) const {
+    const Eigen::Vector4d qm = 0.5 * (qa + qb);
+    float qf[kNumJoints][1];
+    for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(qm(j));
+    PosesW<1> X;
+    fk<1>(qf, &X);
+    std::array<std::pair<float, float>, kNumLinks> growth;
+    for (int link = 0; link < kNumLinks; ++link) growth[link] = motion_growth(link, qa, qb);
+    for (int s : env_shapes) {
+      if (!shape_open[s]) continue;
+      const DistanceField& f = (allow.bucket_terrain && bucket[s] && obstacles) ? *obstacles : *all;
+      const auto [grow, per] = growth[link_of(s)];
+      if (shape_hits<1>(X, s, f, 1u, nullptr, grow, per, kCertifyNodes) == 0) shape_open[s] = 0;
+    }
+    LinkPoses3f poses;
+    bool have_poses = false;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      if (!pair_open[p]) continue;
+      const auto [a, b] = self_pairs[p];
+      const int ra = model.shapes[a].root, rb = model.shapes[b].root;
+      // The pair's distance only depends on the joints between the two links: in the frame of
+      // the nearer link the other one moves by at most d (every point within its root sphere).
+      const int la = link_of(a), lb = link_of(b);
+      const int near_link = std::min(la, lb), far_link = std::max(la, lb);
+      const int far_root = la < lb ? rb : ra;
+      const auto [g, per] = motion_growth(far_link, qa, qb, near_link);
+      const float d = g + per * (centre_norm[far_root] + model.r[far_root]);
+      constexpr float kTouch_m = 1e-5f;
+      const float slack = kTouch_m + 2.0f * fk_pad + d;
+      if (!have_poses) {
+        for (int i = 0; i < kNumLinks; ++i) poses[i] = X.lane(i, 0);
+        have_poses = true;
+      }
+      float ca[3], cb[3];
+      poses[link_of(a)].apply(Eigen::Vector3f(model.x[ra], model.y[ra], model.z[ra]), ca);
+      poses[link_of(b)].apply(Eigen::Vector3f(model.x[rb], model.y[rb], model.z[rb]), cb);
+      const float reach = model.r[ra] + model.r[rb] + slack;
+      bool free = dist2(ca, cb) >= reach * reach;
+      if (!free && is_box[a] && is_box[b]) {
+        free =
+            !obb_overlap(world_box(poses[link_of(a)], a), world_box(poses[link_of(b)], b), slack);
+      }
+      if (free) pair_open[p] = 0;
+    }
   }
 };
 
@@ -457,7 +548,44 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
     const Pose3f p = to_pose3f(m.X_PJ[i]);
     std::copy(p.r, p.r + 9, m.joint_r[i]);
     std::copy(p.t, p.t + 3, m.joint_t[i]);
-    for (int k = 0; k < 3; ++k) m.axis_f[i][k] = static_cast<float>(m.axis_J[i](k));
+    const Eigen::Vector3d& w = m.axis_J[i];
+    Eigen::Matrix3d K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const Eigen::Matrix3d RK = m.X_PJ[i].linear() * K, RKK = RK * K;
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        m.joint_rk[i][3 * r + k] = static_cast<float>(RK(r, k));
+        m.joint_rkk[i][3 * r + k] = static_cast<float>(RKK(r, k));
+      }
+    }
+  }
+  {
+    // Every FK position is within `reach` of W's origin; each joint's sine and cosine are off
+    // by at most kSinCosMaxError and each of the ~16 float operations on a chain by an epsilon,
+    // relative to that reach.
+    double reach = m.X_WL0.translation().norm();
+    for (int i = 1; i < kNumLinks; ++i) reach += m.X_PJ[i].translation().norm();
+    double node = 0.0;
+    for (size_t n = 0; n < m.model.num_nodes(); ++n) {
+      node = std::max(
+          node, Eigen::Vector3d(m.model.x[n], m.model.y[n], m.model.z[n]).norm() + m.model.r[n]);
+    }
+    reach += node;
+    m.centre_norm.resize(m.model.num_nodes());
+    for (size_t n = 0; n < m.model.num_nodes(); ++n) {
+      m.centre_norm[n] = static_cast<float>(
+          Eigen::Vector3d(m.model.x[n], m.model.y[n], m.model.z[n]).norm() * (1.0 + 1e-6));
+    }
+    for (int link = 1; link < kNumLinks; ++link) {
+      for (int j = 1; j <= std::min(link, kNumJoints); ++j) {
+        double sum = 0.0;
+        for (int k = j + 1; k <= link; ++k) sum += m.X_PJ[k].translation().norm();
+        m.lever[link][j] = sum;
+      }
+    }
+    m.fk_pad = static_cast<float>((kNumJoints * static_cast<double>(kSinCosMaxError) +
+                                   16.0 * std::numeric_limits<float>::epsilon()) *
+                                  reach);
   }
   // A broken FK here would make every answer wrong: check it against the model and stop.
   for (const Eigen::Vector4d& q :
@@ -613,11 +741,84 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
       if (!done[i]) order.push_back(i);
     }
   }
+  // Certificates first: the shapes and self pairs free over the whole motion (their spheres
+  // grown by how far they can move, Impl::certify_motion), then, for what is still open, over
+  // its halves (when each keeps at least two configurations). A packet tests
+  // a shape or pair only in the lanes whose piece did not clear it, and a packet with nothing
+  // open is not computed. In the open a whole edge costs one FK and a few lookups.
+  const Impl& m = *impl_;
+  const int num_shapes = static_cast<int>(m.model.shapes.size());
+  const int num_pairs = static_cast<int>(m.self_pairs.size());
+  thread_local std::vector<char> shape_open, pair_open, next_shape, next_pair;
+  shape_open.assign(static_cast<size_t>(num_shapes), 0);
+  for (int s : m.env_shapes) shape_open[s] = 1;
+  pair_open.assign(static_cast<size_t>(num_pairs), 1);
+  m.certify_motion(q0, q1, allow, shape_open.data(), pair_open.data());
+  int pieces = 1;
+  const auto any_open = [&](int k) {
+    return std::any_of(shape_open.begin() + k * num_shapes,
+                       shape_open.begin() + (k + 1) * num_shapes, [](char c) { return c; }) ||
+           std::any_of(pair_open.begin() + k * num_pairs, pair_open.begin() + (k + 1) * num_pairs,
+                       [](char c) { return c; });
+  };
+  bool open = any_open(0);
+  constexpr int kMaxPieces = 2;  // halves; quarters cost more certificates than they save
+  while (open && 2 * pieces <= kMaxPieces && 4 * pieces <= segments) {
+    next_shape.resize(static_cast<size_t>(2 * pieces * num_shapes));
+    next_pair.resize(static_cast<size_t>(2 * pieces * num_pairs));
+    open = false;
+    for (int k = 0; k < 2 * pieces; ++k) {
+      std::copy_n(shape_open.begin() + (k / 2) * num_shapes, num_shapes,
+                  next_shape.begin() + k * num_shapes);
+      std::copy_n(pair_open.begin() + (k / 2) * num_pairs, num_pairs,
+                  next_pair.begin() + k * num_pairs);
+    }
+    shape_open.swap(next_shape);
+    pair_open.swap(next_pair);
+    pieces *= 2;
+    for (int k = 0; k < pieces; ++k) {
+      if (!any_open(k)) continue;
+      const Eigen::Vector4d qa = q0 + (static_cast<double>(k) / pieces) * (q1 - q0);
+      const Eigen::Vector4d qb =
+          k + 1 == pieces ? q1
+                          : Eigen::Vector4d(q0 + (static_cast<double>(k + 1) / pieces) * (q1 - q0));
+      m.certify_motion(qa, qb, allow, shape_open.data() + k * num_shapes,
+                       pair_open.data() + k * num_pairs);
+      open = open || any_open(k);
+    }
+  }
+  if (!open) {
+    count_checks(static_cast<uint64_t>(segments));
+    return true;
+  }
+  thread_local std::vector<Mask> shape_masks, pair_masks;
+  shape_masks.resize(static_cast<size_t>(num_shapes));
+  pair_masks.resize(static_cast<size_t>(num_pairs));
+
   const Eigen::Vector4d dq = (q1 - q0) / segments;
   uint64_t checks = 0;
   bool ok = true;
   for (size_t first = 0; first < order.size() && ok; first += kPacket) {
     const int n = static_cast<int>(std::min<size_t>(kPacket, order.size() - first));
+    // The piece of configuration i (i / segments in [k / pieces, (k + 1) / pieces]).
+    std::fill(shape_masks.begin(), shape_masks.end(), 0u);
+    std::fill(pair_masks.begin(), pair_masks.end(), 0u);
+    Mask any = 0;
+    for (int l = 0; l < n; ++l) {
+      const int i = order[first + l];
+      const int k =
+          std::min(pieces - 1, static_cast<int>(static_cast<int64_t>(i) * pieces / segments));
+      for (int s = 0; s < num_shapes; ++s) {
+        if (shape_open[k * num_shapes + s]) shape_masks[s] |= 1u << l;
+      }
+      for (int p = 0; p < num_pairs; ++p) {
+        if (pair_open[k * num_pairs + p]) pair_masks[p] |= 1u << l;
+      }
+    }
+    for (Mask s : shape_masks) any |= s;
+    for (Mask p : pair_masks) any |= p;
+    checks += static_cast<uint64_t>(n);
+    if (any == 0) continue;
     float q[kNumJoints][kPacket];
     for (int l = 0; l < kPacket; ++l) {
       const int i = order[first + std::min(l, n - 1)];
@@ -625,8 +826,7 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
       for (int j = 0; j < kNumJoints; ++j) q[j][l] = static_cast<float>(qi(j));
     }
     const Mask mask = n == 32 ? ~0u : (1u << n) - 1u;
-    checks += static_cast<uint64_t>(n);
-    ok = impl_->invalid_lanes<kPacket>(q, mask, allow) == 0;
+    ok = m.invalid_lanes<kPacket>(q, mask, allow, shape_masks.data(), pair_masks.data()) == 0;
   }
   count_checks(checks);
   return ok;

@@ -11,7 +11,12 @@
 /// Self collision (non-adjacent links, as FclSceneWorld) tests the shapes' root spheres, then
 /// two boxes exactly by separating axes, other shapes by their trees.
 ///
-/// Edges (is_motion_valid) are checked 8 configurations per call, in bisection order: one FK
+/// Edges (is_motion_valid) first try certificates: one FK at the middle of the motion (and of
+/// its halves), every sphere grown by a bound of how far it can move over the motion (each
+/// joint's half range times the chain's offsets from that joint, whatever the configuration);
+/// a shape (a pair) free so grown is free in every configuration of the motion, which can
+/// clear configurations a point check would reject within its padding (never the reverse).
+/// What is left open is checked 8 configurations per call, in bisection order: one FK
 /// pass for the 8 (structure of arrays, lane-minor, so every product is a loop over the lanes
 /// the compiler vectorises) and one walk of each tree for the packet, descending into a node
 /// with the mask of the lanes in which it is not free (as a ray packet does). Consecutive

@@ -12,6 +12,7 @@
 #include <octomap/OcTree.h>
 #include "core/collision/confirmed_world.h"
 #include "core/collision/distance_field.h"
+#include "core/collision/fast_math.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/collision/obstacle_field.h"
@@ -142,6 +143,24 @@ bool covered_by_tree(const SphereModel& m, int n, const Eigen::Vector3f& p_L, in
     if (covered_by_tree(m, c, p_L, shape)) return true;
   }
   return false;
+}
+
+TEST(FastMath, SinCosLanesIsWithinItsStatedError) {
+  // Every float in a fine sweep of [-20, 20] rad (the joints and their interpolations stay far
+  // inside), compared with the double sine and cosine of the same float.
+  std::vector<float> x;
+  for (int i = -400000; i <= 400000; ++i) x.push_back(static_cast<float>(i * 5e-5));
+  x.push_back(1000.0f);
+  x.push_back(-1000.0f);
+  std::vector<float> s(x.size()), c(x.size());
+  sincos_lanes(x.data(), s.data(), c.data(), static_cast<int>(x.size()));
+  double worst = 0.0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    worst = std::max({worst, std::abs(s[i] - std::sin(static_cast<double>(x[i]))),
+                      std::abs(c[i] - std::cos(static_cast<double>(x[i])))});
+  }
+  EXPECT_LE(worst, kSinCosMaxError);
+  std::cout << "sincos_lanes: worst error " << worst << "\n";
 }
 
 TEST(SphereModel, EveryLinkSurfaceSampleIsInsideALeafOfItsShape) {
@@ -639,6 +658,45 @@ TEST(Backends, FastEdgeCheckMatchesItsPointChecks) {
     if (expected) {
       EXPECT_EQ(b.fast->check_count(), static_cast<uint64_t>(segments));
     }
+  }
+}
+
+// Short edges as planners make them (0.2 rad, half of them from free configurations): the
+// fast edge check clears whole motions by certificates (spheres grown by how far they can
+// move) before it checks configurations; it must never pass an edge the exact scene rejects
+// at the same resolution, and never reject one its own point checks all pass.
+TEST(Backends, FastEdgeCertificatesHaveNoFalseNegatives) {
+  for (const std::string& name : backhoe::testing::shipped_scene_names()) {
+    const Backends& b = scene_backends(name);
+    std::mt19937_64 rng(derive_seed(31, "fast_edge_certificates/" + name));
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    int valid = 0, tested = 0;
+    while (tested < 600) {
+      const Eigen::Vector4d q0 = random_q(rng);
+      if (tested % 2 == 0 && !b.exact->is_valid(q0)) continue;
+      Eigen::Vector4d dq(unit(rng), unit(rng), unit(rng), unit(rng));
+      const Eigen::Vector4d q1 = q0 + dq * (0.2 / dq.cwiseAbs().maxCoeff());
+      if (!robot().within_limits(q1)) continue;
+      ++tested;
+      const double res = 0.01;
+      const bool fast = b.fast->is_motion_valid(q0, q1, res);
+      valid += fast;
+      if (fast) {
+        ASSERT_TRUE(b.exact->is_motion_valid(q0, q1, res))
+            << name << ": fast edge false negative " << q0.transpose() << " -> " << q1.transpose();
+      } else {
+        const int segments =
+            std::max(1, static_cast<int>(std::ceil((q1 - q0).cwiseAbs().maxCoeff() / res)));
+        bool points = true;
+        for (int k = 1; k <= segments && points; ++k) {
+          points = b.fast->is_valid(q0 + (static_cast<double>(k) / segments) * (q1 - q0));
+        }
+        EXPECT_FALSE(points) << name << ": edge rejected though every point passes "
+                             << q0.transpose() << " -> " << q1.transpose();
+      }
+    }
+    EXPECT_GT(valid, 0) << name;
+    EXPECT_LT(valid, tested) << name;
   }
 }
 
