@@ -132,6 +132,29 @@ struct FastWorld::Impl {
   // sphere's radius so the float poses never make a sphere look free that is not.
   float fk_pad = 0.0f;
   std::vector<float> centre_norm;  // |c_L| of every sphere node [m]
+  // Certificates of configuration cells, built once: the joint-limit box of the joints that
+  // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
+  // relative pose (those between the two links) cut into cells; a cell's bit k is set when
+  // item k (a shape or a pair) is free in every configuration of the cell (certify_motion over
+  // the cell). A check skips the items its cell clears.
+  struct CellTable {
+    int first = 0, dims = 0;  // joints first .. first + dims - 1
+    int n[kNumJoints] = {}, stride[kNumJoints] = {};
+    float lo[kNumJoints] = {}, inv_w[kNumJoints] = {};
+    bool pairs = false;      // items are self pairs, else shapes
+    std::vector<int> items;  // at most 16
+    std::vector<uint16_t> bits;
+    int cell(const float* q) const {  // q: one float per joint
+      int index = 0;
+      for (int d = 0; d < dims; ++d) {
+        const int c = static_cast<int>((q[first + d] - lo[d]) * inv_w[d]);
+        index += std::clamp(c, 0, n[d] - 1) * stride[d];
+      }
+      return index;
+    }
+  };
+  std::vector<CellTable> tables;
+  void build_tables();
   // lever[link][j]: the sum of the joint origins' offsets from joint j's origin to the link's
   // origin along the chain [m] (0 for joints after the link).
   double lever[kNumLinks][kNumJoints + 1] = {};
@@ -408,8 +431,22 @@ struct FastWorld::Impl {
       }
       dig &= mask;
     }
+    // Items the lanes' cells clear (CellTable).
+    Mask shape_clear[kMaxTableItems] = {}, pair_clear[kMaxTablePairs] = {};
+    for (const CellTable& t : tables) {
+      Mask* clear = t.pairs ? pair_clear : shape_clear;
+      for (int l = 0; l < W; ++l) {
+        if (!((mask >> l) & 1u)) continue;
+        const float ql[kNumJoints] = {q[0][l], q[1][l], q[2][l], q[3][l]};
+        const uint16_t bits = t.bits[t.cell(ql)];
+        for (size_t k = 0; k < t.items.size(); ++k) {
+          if ((bits >> k) & 1u) clear[t.items[k]] |= 1u << l;
+        }
+      }
+    }
     for (int s : env_shapes) {
-      const Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
+      Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
+      if (s < kMaxTableItems) lanes &= ~shape_clear[s];
       if (lanes == 0) continue;
       const Mask digging = dig & lanes;
       if (bucket[s] && obstacles && digging != 0) {
@@ -420,7 +457,13 @@ struct FastWorld::Impl {
         return hit;
       }
     }
-    return self_hits<W>(X, mask, pair_masks);
+    if (tables.empty()) return self_hits<W>(X, mask, pair_masks);
+    Mask pairs_open[kMaxTablePairs];
+    const size_t num_pairs = std::min<size_t>(kMaxTablePairs, self_pairs.size());
+    for (size_t p = 0; p < num_pairs; ++p) {
+      pairs_open[p] = (pair_masks != nullptr ? pair_masks[p] : ~0u) & ~pair_clear[p];
+    }
+    return self_hits<W>(X, mask, pairs_open);
   }
 
   bool valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
@@ -457,8 +500,11 @@ struct FastWorld::Impl {
   // Nodes a shape's certificate may visit: near a surface the grown spheres are not free and
   // a deeper walk would cost more than the checks it saves.
   static constexpr int kCertifyNodes = 8;
+  static constexpr int kMaxTableItems = 32;  // shapes with tables: index below this
+  static constexpr int kMaxTablePairs = 64;  // tables are built only if pairs fit
   void certify_motion(const Eigen::Vector4d& qa, const Eigen::Vector4d& qb,
-                      const ContactAllowance& allow, char* shape_open, char* pair_open) const {
+                      const ContactAllowance& allow, char* shape_open, char* pair_open,
+                      int max_nodes = kCertifyNodes) const {
     const Eigen::Vector4d qm = 0.5 * (qa + qb);
     float qf[kNumJoints][1];
     for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(qm(j));
@@ -470,7 +516,7 @@ struct FastWorld::Impl {
       if (!shape_open[s]) continue;
       const DistanceField& f = (allow.bucket_terrain && bucket[s] && obstacles) ? *obstacles : *all;
       const auto [grow, per] = growth[link_of(s)];
-      if (shape_hits<1>(X, s, f, 1u, nullptr, grow, per, kCertifyNodes) == 0) shape_open[s] = 0;
+      if (shape_hits<1>(X, s, f, 1u, nullptr, grow, per, max_nodes) == 0) shape_open[s] = 0;
     }
     LinkPoses3f poses;
     bool have_poses = false;
@@ -631,6 +677,83 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   // configurations in collision exit early.
   std::stable_sort(m.env_shapes.begin(), m.env_shapes.end(),
                    [&](int a, int b) { return m.model.shapes[a].link > m.model.shapes[b].link; });
+  m.build_tables();
+}
+
+void FastWorld::Impl::build_tables() {
+  if (model.shapes.size() > static_cast<size_t>(kMaxTableItems) ||
+      self_pairs.size() > static_cast<size_t>(kMaxTablePairs)) {
+    return;
+  }
+  // Cells per joint by the number of joints (at most 4096 cells a table); a cell is widened by
+  // kMargin so float rounding of q never puts a configuration outside the cell it reads.
+  constexpr double kMargin = 1e-4;
+  constexpr int kCellsPerJoint[] = {0, 1024, 64, 16};
+  constexpr int kTableNodes = 256;  // node budget of a cell's certificate (built once)
+  const auto& limits = robot->limits();
+  const auto make = [&](int first, int dims, bool pairs, const std::vector<int>& items) {
+    for (size_t start = 0; start < items.size(); start += 16) {
+      CellTable t;
+      t.first = first;
+      t.dims = dims;
+      t.pairs = pairs;
+      t.items.assign(items.begin() + start, items.begin() + std::min(items.size(), start + 16));
+      int total = 1;
+      double lo[kNumJoints], w[kNumJoints];
+      for (int d = 0; d < dims; ++d) {
+        const JointLimits& lim = limits[first + d];
+        t.n[d] = kCellsPerJoint[dims];
+        t.stride[d] = total;
+        total *= t.n[d];
+        lo[d] = lim.lower_rad;
+        w[d] = (lim.upper_rad - lim.lower_rad) / t.n[d];
+        t.lo[d] = static_cast<float>(lo[d]);
+        t.inv_w[d] = static_cast<float>(1.0 / w[d]);
+      }
+      t.bits.assign(static_cast<size_t>(total), 0);
+      std::vector<char> shape_open(model.shapes.size()), pair_open(self_pairs.size());
+      for (int cell = 0; cell < total; ++cell) {
+        Eigen::Vector4d qa, qb;
+        for (int j = 0; j < kNumJoints; ++j) {
+          qa(j) = qb(j) = 0.5 * (limits[j].lower_rad + limits[j].upper_rad);
+        }
+        for (int d = 0; d < dims; ++d) {
+          const int c = (cell / t.stride[d]) % t.n[d];
+          qa(first + d) = lo[d] + c * w[d] - kMargin;
+          qb(first + d) = lo[d] + (c + 1) * w[d] + kMargin;
+        }
+        std::fill(shape_open.begin(), shape_open.end(), 0);
+        std::fill(pair_open.begin(), pair_open.end(), 0);
+        for (int item : t.items) (pairs ? pair_open : shape_open)[item] = 1;
+        certify_motion(qa, qb, ContactAllowance{}, shape_open.data(), pair_open.data(),
+                       kTableNodes);
+        for (size_t k = 0; k < t.items.size(); ++k) {
+          if (!(pairs ? pair_open : shape_open)[t.items[k]]) t.bits[cell] |= 1u << k;
+        }
+      }
+      tables.push_back(std::move(t));
+    }
+  };
+  // Shapes moved by one or two joints (the house by the swing, the boom by swing and boom).
+  for (int link = 1; link <= 2; ++link) {
+    std::vector<int> items;
+    for (int s : env_shapes) {
+      if (link_of(s) == link) items.push_back(s);
+    }
+    if (!items.empty()) make(0, link, false, items);
+  }
+  // Self pairs whose relative pose depends on at most three joints, by pair of links.
+  for (int near = 0; near < kNumLinks; ++near) {
+    for (int far = near + 1; far < kNumLinks && far - near <= 3; ++far) {
+      std::vector<int> items;
+      for (size_t p = 0; p < self_pairs.size(); ++p) {
+        const int la = link_of(self_pairs[p].first), lb = link_of(self_pairs[p].second);
+        if (std::min(la, lb) == near && std::max(la, lb) == far)
+          items.push_back(static_cast<int>(p));
+      }
+      if (!items.empty()) make(near, far - near, true, items);
+    }
+  }
 }
 
 FastWorld::~FastWorld() = default;
