@@ -80,6 +80,27 @@ class DistanceField {
     return slack * slack > dx * dx + dy * dy + dz * dz;
   }
 
+  /// sphere_free() with a third answer: 0 when the sphere is certainly free, 1 when it is not
+  /// certainly free, 2 when moreover the cell holding the centre stores F <= near_mm, i.e. an
+  /// occupied voxel's centre lies within near_mm + sqrt(3)/2 res + 1 mm of the cell's centre.
+  int sphere_state(float x, float y, float z, float r, uint16_t near_mm) const {
+    if (values_mm_.empty()) return 0;
+    const float fx = (x - origin_[0]) * inv_res_, fy = (y - origin_[1]) * inv_res_,
+                fz = (z - origin_[2]) * inv_res_;
+    if (!(fx >= 0.0f && fy >= 0.0f && fz >= 0.0f && fx < nx_ && fy < ny_ && fz < nz_)) {
+      return outside_bound(x, y, z) > r ? 0 : 1;
+    }
+    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
+    if (0.001f * coarse_mm_[coarse_index(ix, iy, iz)] > r) return 0;
+    const uint16_t value = values_mm_[brick_index(ix, iy, iz)];
+    const float slack = 0.001f * value - r;
+    if (slack <= 0.0f) return value <= near_mm ? 2 : 1;
+    const float dx = (fx - ix - 0.5f) * res_f_, dy = (fy - iy - 0.5f) * res_f_,
+                dz = (fz - iz - 0.5f) * res_f_;
+    if (slack * slack > dx * dx + dy * dy + dz * dz) return 0;
+    return value <= near_mm ? 2 : 1;
+  }
+
   /// Nearest occupied voxel (its closest point to p_W, the distance to it, the unit gradient of
   /// the distance). Exact for the voxel boxes up to the transform's choice among voxel centres.
   /// O(1) everywhere: beyond max_distance_m, outside the grid or with store_nearest off the

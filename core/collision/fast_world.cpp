@@ -132,6 +132,12 @@ struct FastWorld::Impl {
   // sphere's radius so the float poses never make a sphere look free that is not.
   float fk_pad = 0.0f;
   std::vector<float> centre_norm;  // |c_L| of every sphere node [m]
+  // A node whose centre is inside its shape is a contact when the field stores at most this
+  // [mm] in the centre's cell: then some occupied voxel's content is within
+  // near_mm + 1 mm + 3 sqrt(3)/2 res of the centre, as close as a leaf the field rejects can be
+  // (sqrt(3)/2 max_leaf + 2 sqrt(3) res), so contacts found early are no farther than those
+  // found at the leaves.
+  uint16_t near_mm = 0;
   // Certificates of configuration cells, built once: the joint-limit box of the joints that
   // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
   // relative pose (those between the two links) cut into cells; a cell's bit k is set when
@@ -265,6 +271,7 @@ struct FastWorld::Impl {
     const float* mx = model.x.data();
     const float* my = model.y.data();
     const float* mz = model.z.data();
+    const bool grown = grow_m != 0.0f || grow_per_m != 0.0f;
     for (int i = shape.root; i < shape.end;) {
       while (top > 0 && i >= stack[top - 1].end) cur = stack[--top].mask;
       if (--max_nodes < 0) return cur;  // out of budget: the lanes left are not known free
@@ -274,11 +281,13 @@ struct FastWorld::Impl {
         wy[l] = R[3][l] * mx[i] + R[4][l] * my[i] + R[5][l] * mz[i] + T[1][l];
         wz[l] = R[6][l] * mx[i] + R[7][l] * my[i] + R[8][l] * mz[i] + T[2][l];
       }
-      Mask hit = 0;
+      Mask hit = 0, near = 0;
       const float radius = model.r[i] + fk_pad + grow_m + grow_per_m * centre_norm[i];
       for (int l = 0; l < W; ++l) {
         if ((cur >> l) & 1u) {
-          hit |= f.sphere_free(wx[l], wy[l], wz[l], radius) ? 0u : (1u << l);
+          const int state = f.sphere_state(wx[l], wy[l], wz[l], radius, near_mm);
+          hit |= state != 0 ? (1u << l) : 0u;
+          near |= state == 2 ? (1u << l) : 0u;
         }
       }
       const int next = model.skip[i];
@@ -287,6 +296,11 @@ struct FastWorld::Impl {
       } else if (next == i + 1) {
         if (leaf_hit != nullptr) *leaf_hit = i;
         return hit;
+      } else if (near != 0 && model.inside[i] && !grown) {
+        // Occupied content this close to a point of the shape is within the padding a leaf
+        // would report (near_mm): a contact, without descending to the leaf.
+        if (leaf_hit != nullptr) *leaf_hit = i;
+        return near;
       } else {
         stack[top++] = {next, cur};
         cur = hit;
@@ -677,6 +691,10 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   // configurations in collision exit early.
   std::stable_sort(m.env_shapes.begin(), m.env_shapes.end(),
                    [&](int a, int b) { return m.model.shapes[a].link > m.model.shapes[b].link; });
+  {
+    const double near_m = std::sqrt(3.0) / 2.0 * (options.spheres.max_leaf_m + map.resolution_m);
+    m.near_mm = static_cast<uint16_t>(std::clamp(std::floor(near_m * 1000.0) - 2.0, 0.0, 60000.0));
+  }
   m.build_tables();
 }
 

@@ -25,7 +25,8 @@ struct Builder {
   int shape_index = 0;
   SphereModel* model = nullptr;
 
-  int push(const Eigen::Vector3d& c_L, double radius) {
+  int push(const Eigen::Vector3d& c_L, double radius, bool inside) {
+    model->inside.push_back(inside ? 1 : 0);
     model->x.push_back(static_cast<float>(c_L.x()));
     model->y.push_back(static_cast<float>(c_L.y()));
     model->z.push_back(static_cast<float>(c_L.z()));
@@ -39,8 +40,11 @@ struct Builder {
   // cell's circumscribed sphere.
   void cell(const Eigen::Vector3d& lo, const Eigen::Vector3d& size, double radius) {
     if (cylinder && axis_distance(lo, size) > shape->size.x()) return;
-    const Eigen::Vector3d c_L = shape->X_LS * (lo + 0.5 * size);
-    const int node = push(c_L, radius >= 0.0 ? radius : 0.5 * size.norm());
+    const Eigen::Vector3d c_S = lo + 0.5 * size;
+    const Eigen::Vector3d c_L = shape->X_LS * c_S;
+    // A box cell's centre is in the box; a cylinder's bounding-box cell's may be outside it.
+    const bool inside = !cylinder || std::hypot(c_S.x(), c_S.y()) <= shape->size.x();
+    const int node = push(c_L, radius >= 0.0 ? radius : 0.5 * size.norm(), inside);
     int axis = 0;
     size.maxCoeff(&axis);
     if (size(axis) > max_leaf) {
@@ -96,7 +100,7 @@ SphereModel make_sphere_model(const std::vector<LinkShape>& shapes,
     Builder builder{&shape, shape.type == LinkShape::Type::kCylinder, options.max_leaf_m,
                     shape_index, &model};
     if (shape.type == LinkShape::Type::kSphere) {
-      builder.push(shape.X_LS.translation(), shape.size.x());
+      builder.push(shape.X_LS.translation(), shape.size.x(), true);
     } else {
       // The root of a cylinder is its own circumscribed sphere (tighter than its box's).
       const double root_radius = shape.type == LinkShape::Type::kCylinder

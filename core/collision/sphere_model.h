@@ -39,6 +39,9 @@ struct SphereModel {
   /// `skip` is its own index + 1.
   std::vector<int> skip;
   std::vector<int> node_shape;  ///< index into `shapes` of every node
+  /// 1 when the node's centre lies inside its shape (every box cell's does; a cylinder's
+  /// bounding-box cell's may not): a contact found near it is the shape's.
+  std::vector<char> inside;
 
   size_t num_nodes() const { return r.size(); }
   bool is_leaf(int node) const { return skip[node] == node + 1; }
