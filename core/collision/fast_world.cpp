@@ -128,6 +128,8 @@ struct FastWorld::Impl {
   float joint_r[kNumLinks][9], joint_t[kNumLinks][3];
   // R_PJ K and R_PJ K^2 (K the cross-product matrix of the joint axis), row-major.
   float joint_rk[kNumLinks][9], joint_rkk[kNumLinks][9];
+  // Link 1 in W: R = link1_r0 + sin q0 link1_r1 + (1 - cos q0) link1_r2, t = link1_t.
+  float link1_r0[9], link1_r1[9], link1_r2[9], link1_t[3];
   // Bound [m] of the float FK's position error (sincos_lanes, products), added to every
   // sphere's radius so the float poses never make a sphere look free that is not.
   float fk_pad = 0.0f;
@@ -159,7 +161,9 @@ struct FastWorld::Impl {
       return index;
     }
   };
-  std::vector<CellTable> tables;
+  std::vector<CellTable> tables;  // at most kMaxTables
+  // The table and bit that certify each shape and self pair (-1: none).
+  std::vector<int8_t> shape_table, shape_bit, pair_table, pair_bit;
   void build_tables();
   // lever[link][j]: the sum of the joint origins' offsets from joint j's origin to the link's
   // origin along the chain [m] (0 for joints after the link).
@@ -191,15 +195,40 @@ struct FastWorld::Impl {
 
   // Fused FK of W configurations in float: X_WL(i) = X_WL(i - 1) X_PJ(i) Rot(axis_J(i), q),
   // Rodrigues; every product is a loop over the lanes (vectorised). q[j][l]: joint j, lane l.
+  //
+  // Link 1 comes straight from the products with the base pose folded in (link1_*). The
+  // bucket_tip frame (no shape on it) is computed only with `tip`; otherwise it holds the
+  // bucket's pose.
   template <int W>
-  void fk(const float (&q)[kNumJoints][W], PosesW<W>* X) const {
+  void fk(const float (&q)[kNumJoints][W], PosesW<W>* X, bool tip = false) const {
     for (int k = 0; k < 9; ++k) {
       for (int l = 0; l < W; ++l) X->r[0][k][l] = X_WL0_f.r[k];
     }
     for (int k = 0; k < 3; ++k) {
       for (int l = 0; l < W; ++l) X->t[0][k][l] = X_WL0_f.t[k];
     }
-    for (int i = 1; i < kNumLinks; ++i) {
+    {
+      float s[W], c[W];
+      sincos_lanes(q[0], s, c, W);
+      for (int k = 0; k < 9; ++k) {
+        for (int l = 0; l < W; ++l) {
+          X->r[1][k][l] = link1_r0[k] + s[l] * link1_r1[k] + (1.0f - c[l]) * link1_r2[k];
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        for (int l = 0; l < W; ++l) X->t[1][k][l] = link1_t[k];
+      }
+    }
+    for (int i = 2; i < kNumLinks; ++i) {
+      if (i > kNumJoints && !tip) {
+        for (int k = 0; k < 9; ++k) {
+          for (int l = 0; l < W; ++l) X->r[i][k][l] = X->r[i - 1][k][l];
+        }
+        for (int k = 0; k < 3; ++k) {
+          for (int l = 0; l < W; ++l) X->t[i][k][l] = X->t[i - 1][k][l];
+        }
+        continue;
+      }
       float m[9][W];  // R_PJ * Rot(axis, q) = R_PJ (I + sin q K + (1 - cos q) K^2), Rodrigues
       const float* a = joint_r[i];
       if (i <= kNumJoints) {
@@ -238,7 +267,7 @@ struct FastWorld::Impl {
     float qf[kNumJoints][1];
     for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
     PosesW<1> X;
-    fk<1>(qf, &X);
+    fk<1>(qf, &X, true);
     for (int i = 0; i < kNumLinks; ++i) (*out)[i] = X.lane(i, 0);
   }
 
@@ -385,7 +414,16 @@ struct FastWorld::Impl {
     constexpr int kMaxShapes = 32;
     float c[kMaxShapes][3][W];
     const int shapes = std::min<int>(kMaxShapes, static_cast<int>(model.shapes.size()));
+    // Root centres only of the shapes of pairs still open.
+    uint32_t need = 0;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      if (pair_masks != nullptr && (mask & pair_masks[p]) == 0) continue;
+      const auto [a, b] = self_pairs[p];
+      if (a < shapes) need |= 1u << a;
+      if (b < shapes) need |= 1u << b;
+    }
     for (int s = 0; s < shapes; ++s) {
+      if (!((need >> s) & 1u)) continue;
       const int link = link_of(s), root = model.shapes[s].root;
       for (int k = 0; k < 3; ++k) {
         for (int l = 0; l < W; ++l) {
@@ -445,22 +483,23 @@ struct FastWorld::Impl {
       }
       dig &= mask;
     }
-    // Items the lanes' cells clear (CellTable).
-    Mask shape_clear[kMaxTableItems] = {}, pair_clear[kMaxTablePairs] = {};
-    for (const CellTable& t : tables) {
-      Mask* clear = t.pairs ? pair_clear : shape_clear;
+    // The lanes' cells (CellTable) and the lanes in which they clear an item.
+    uint16_t cell_bits[kMaxTables][W];
+    for (size_t t = 0; t < tables.size(); ++t) {
       for (int l = 0; l < W; ++l) {
-        if (!((mask >> l) & 1u)) continue;
         const float ql[kNumJoints] = {q[0][l], q[1][l], q[2][l], q[3][l]};
-        const uint16_t bits = t.bits[t.cell(ql)];
-        for (size_t k = 0; k < t.items.size(); ++k) {
-          if ((bits >> k) & 1u) clear[t.items[k]] |= 1u << l;
-        }
+        cell_bits[t][l] = tables[t].bits[tables[t].cell(ql)];
       }
     }
+    const auto cleared = [&](int8_t table, int8_t bit) {
+      Mask lanes = 0;
+      if (table < 0) return lanes;
+      for (int l = 0; l < W; ++l) lanes |= ((cell_bits[table][l] >> bit) & 1u) << l;
+      return lanes;
+    };
     for (int s : env_shapes) {
       Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
-      if (s < kMaxTableItems) lanes &= ~shape_clear[s];
+      if (!tables.empty()) lanes &= ~cleared(shape_table[s], shape_bit[s]);
       if (lanes == 0) continue;
       const Mask digging = dig & lanes;
       if (bucket[s] && obstacles && digging != 0) {
@@ -473,9 +512,9 @@ struct FastWorld::Impl {
     }
     if (tables.empty()) return self_hits<W>(X, mask, pair_masks);
     Mask pairs_open[kMaxTablePairs];
-    const size_t num_pairs = std::min<size_t>(kMaxTablePairs, self_pairs.size());
-    for (size_t p = 0; p < num_pairs; ++p) {
-      pairs_open[p] = (pair_masks != nullptr ? pair_masks[p] : ~0u) & ~pair_clear[p];
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      pairs_open[p] =
+          (pair_masks != nullptr ? pair_masks[p] : ~0u) & ~cleared(pair_table[p], pair_bit[p]);
     }
     return self_hits<W>(X, mask, pairs_open);
   }
@@ -516,6 +555,7 @@ struct FastWorld::Impl {
   static constexpr int kCertifyNodes = 8;
   static constexpr int kMaxTableItems = 32;  // shapes with tables: index below this
   static constexpr int kMaxTablePairs = 64;  // tables are built only if pairs fit
+  static constexpr int kMaxTables = 16;
   void certify_motion(const Eigen::Vector4d& qa, const Eigen::Vector4d& qb,
                       const ContactAllowance& allow, char* shape_open, char* pair_open,
                       int max_nodes = kCertifyNodes) const {
@@ -620,6 +660,22 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
     }
   }
   {
+    const Eigen::Matrix3d R0 = m.X_WL0.linear() * m.X_PJ[1].linear();
+    const Eigen::Vector3d& w = m.axis_J[1];
+    Eigen::Matrix3d K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const Eigen::Matrix3d R1 = R0 * K, R2 = R1 * K;
+    const Eigen::Vector3d t1 = m.X_WL0 * m.X_PJ[1].translation();
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        m.link1_r0[3 * r + k] = static_cast<float>(R0(r, k));
+        m.link1_r1[3 * r + k] = static_cast<float>(R1(r, k));
+        m.link1_r2[3 * r + k] = static_cast<float>(R2(r, k));
+      }
+      m.link1_t[r] = static_cast<float>(t1(r));
+    }
+  }
+  {
     // Every FK position is within `reach` of W's origin; each joint's sine and cosine are off
     // by at most kSinCosMaxError and each of the ~16 float operations on a chain by an epsilon,
     // relative to that reach.
@@ -708,6 +764,10 @@ void FastWorld::Impl::build_tables() {
   constexpr double kMargin = 1e-4;
   constexpr int kCellsPerJoint[] = {0, 1024, 64, 16};
   constexpr int kTableNodes = 256;  // node budget of a cell's certificate (built once)
+  shape_table.assign(model.shapes.size(), -1);
+  shape_bit.assign(model.shapes.size(), 0);
+  pair_table.assign(self_pairs.size(), -1);
+  pair_bit.assign(self_pairs.size(), 0);
   const auto& limits = robot->limits();
   const auto make = [&](int first, int dims, bool pairs, const std::vector<int>& items) {
     for (size_t start = 0; start < items.size(); start += 16) {
@@ -749,6 +809,11 @@ void FastWorld::Impl::build_tables() {
           if (!(pairs ? pair_open : shape_open)[t.items[k]]) t.bits[cell] |= 1u << k;
         }
       }
+      if (tables.size() >= static_cast<size_t>(kMaxTables)) return;
+      for (size_t k = 0; k < t.items.size(); ++k) {
+        (pairs ? pair_table : shape_table)[t.items[k]] = static_cast<int8_t>(tables.size());
+        (pairs ? pair_bit : shape_bit)[t.items[k]] = static_cast<int8_t>(k);
+      }
       tables.push_back(std::move(t));
     }
   };
@@ -789,7 +854,7 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
   float qf[kNumJoints][1];
   for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
   PosesW<1> X1;
-  m.fk<1>(qf, &X1);
+  m.fk<1>(qf, &X1, true);
   LinkPoses3f X;
   for (int i = 0; i < kNumLinks; ++i) X[i] = X1.lane(i, 0);
   const auto& shapes = robot().collision_shapes();
