@@ -164,7 +164,16 @@ struct FastWorld::Impl {
   std::vector<CellTable> tables;  // at most kMaxTables
   // The table and bit that certify each shape and self pair (-1: none).
   std::vector<int8_t> shape_table, shape_bit, pair_table, pair_bit;
+  // True when the cell of q (one float per joint) certifies shape `item` (self pair with
+  // `pair`): what invalid_lanes() skips, so check() reports the contacts is_valid() sees.
+  bool table_clears(const float* q, int item, bool pair) const {
+    const std::vector<int8_t>& table = pair ? pair_table : shape_table;
+    if (tables.empty() || table[item] < 0) return false;
+    const CellTable& t = tables[table[item]];
+    return ((t.bits[t.cell(q)] >> (pair ? pair_bit : shape_bit)[item]) & 1u) != 0;
+  }
   void build_tables();
+  void precompute_fk_bounds();
   // lever[link][j]: the sum of the joint origins' offsets from joint j's origin to the link's
   // origin along the chain [m] (0 for joints after the link).
   double lever[kNumLinks][kNumJoints + 1] = {};
@@ -605,6 +614,55 @@ struct FastWorld::Impl {
   }
 };
 
+// The float FK's precomputed products for link 1, its error bound (fk_pad), and the levers
+// and node distances of the motion bounds (motion_growth()).
+void FastWorld::Impl::precompute_fk_bounds() {
+  {
+    const Eigen::Matrix3d R0 = X_WL0.linear() * X_PJ[1].linear();
+    const Eigen::Vector3d& w = axis_J[1];
+    Eigen::Matrix3d K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const Eigen::Matrix3d R1 = R0 * K, R2 = R1 * K;
+    const Eigen::Vector3d t1 = X_WL0 * X_PJ[1].translation();
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        link1_r0[3 * r + k] = static_cast<float>(R0(r, k));
+        link1_r1[3 * r + k] = static_cast<float>(R1(r, k));
+        link1_r2[3 * r + k] = static_cast<float>(R2(r, k));
+      }
+      link1_t[r] = static_cast<float>(t1(r));
+    }
+  }
+  {
+    // Every FK position is within `reach` of W's origin; each joint's sine and cosine are off
+    // by at most kSinCosMaxError and each of the ~16 float operations on a chain by an epsilon,
+    // relative to that reach.
+    double reach = X_WL0.translation().norm();
+    for (int i = 1; i < kNumLinks; ++i) reach += X_PJ[i].translation().norm();
+    double node = 0.0;
+    for (size_t n = 0; n < model.num_nodes(); ++n) {
+      node =
+          std::max(node, Eigen::Vector3d(model.x[n], model.y[n], model.z[n]).norm() + model.r[n]);
+    }
+    reach += node;
+    centre_norm.resize(model.num_nodes());
+    for (size_t n = 0; n < model.num_nodes(); ++n) {
+      centre_norm[n] = static_cast<float>(
+          Eigen::Vector3d(model.x[n], model.y[n], model.z[n]).norm() * (1.0 + 1e-6));
+    }
+    for (int link = 1; link < kNumLinks; ++link) {
+      for (int j = 1; j <= std::min(link, kNumJoints); ++j) {
+        double sum = 0.0;
+        for (int k = j + 1; k <= link; ++k) sum += X_PJ[k].translation().norm();
+        lever[link][j] = sum;
+      }
+    }
+    fk_pad = static_cast<float>((kNumJoints * static_cast<double>(kSinCosMaxError) +
+                                 16.0 * std::numeric_limits<float>::epsilon()) *
+                                reach);
+  }
+}
+
 FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const VoxelMap& map,
                      const FastWorldOptions& options)
     : CollisionWorld(robot, X_WB), impl_(std::make_unique<Impl>()) {
@@ -659,50 +717,7 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
       }
     }
   }
-  {
-    const Eigen::Matrix3d R0 = m.X_WL0.linear() * m.X_PJ[1].linear();
-    const Eigen::Vector3d& w = m.axis_J[1];
-    Eigen::Matrix3d K;
-    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-    const Eigen::Matrix3d R1 = R0 * K, R2 = R1 * K;
-    const Eigen::Vector3d t1 = m.X_WL0 * m.X_PJ[1].translation();
-    for (int r = 0; r < 3; ++r) {
-      for (int k = 0; k < 3; ++k) {
-        m.link1_r0[3 * r + k] = static_cast<float>(R0(r, k));
-        m.link1_r1[3 * r + k] = static_cast<float>(R1(r, k));
-        m.link1_r2[3 * r + k] = static_cast<float>(R2(r, k));
-      }
-      m.link1_t[r] = static_cast<float>(t1(r));
-    }
-  }
-  {
-    // Every FK position is within `reach` of W's origin; each joint's sine and cosine are off
-    // by at most kSinCosMaxError and each of the ~16 float operations on a chain by an epsilon,
-    // relative to that reach.
-    double reach = m.X_WL0.translation().norm();
-    for (int i = 1; i < kNumLinks; ++i) reach += m.X_PJ[i].translation().norm();
-    double node = 0.0;
-    for (size_t n = 0; n < m.model.num_nodes(); ++n) {
-      node = std::max(
-          node, Eigen::Vector3d(m.model.x[n], m.model.y[n], m.model.z[n]).norm() + m.model.r[n]);
-    }
-    reach += node;
-    m.centre_norm.resize(m.model.num_nodes());
-    for (size_t n = 0; n < m.model.num_nodes(); ++n) {
-      m.centre_norm[n] = static_cast<float>(
-          Eigen::Vector3d(m.model.x[n], m.model.y[n], m.model.z[n]).norm() * (1.0 + 1e-6));
-    }
-    for (int link = 1; link < kNumLinks; ++link) {
-      for (int j = 1; j <= std::min(link, kNumJoints); ++j) {
-        double sum = 0.0;
-        for (int k = j + 1; k <= link; ++k) sum += m.X_PJ[k].translation().norm();
-        m.lever[link][j] = sum;
-      }
-    }
-    m.fk_pad = static_cast<float>((kNumJoints * static_cast<double>(kSinCosMaxError) +
-                                   16.0 * std::numeric_limits<float>::epsilon()) *
-                                  reach);
-  }
+  m.precompute_fk_bounds();
   // A broken FK here would make every answer wrong: check it against the model and stop.
   for (const Eigen::Vector4d& q :
        {Eigen::Vector4d(0.3, 0.2, 1.1, 0.7), Eigen::Vector4d(-2.0, -0.4, 2.0, -0.5)}) {
@@ -858,8 +873,10 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
   LinkPoses3f X;
   for (int i = 0; i < kNumLinks; ++i) X[i] = X1.lane(i, 0);
   const auto& shapes = robot().collision_shapes();
+  const float qv[kNumJoints] = {qf[0][0], qf[1][0], qf[2][0], qf[3][0]};
   for (int s : m.env_shapes) {
     int leaf = -1;
+    if (m.table_clears(qv, s, false)) continue;
     if (m.shape_hits<1>(X1, s, m.field_for(s, allow), 1u, &leaf) == 0) continue;
     Contact contact;
     contact.robot_part = shapes[s].name;
@@ -871,8 +888,9 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
     contact.other = terrain_only ? "terrain" : "map";
     out->contacts.push_back(std::move(contact));
   }
-  for (const auto& [a, b] : m.self_pairs) {
-    if (!m.pair_touches(X, a, b)) continue;
+  for (size_t p = 0; p < m.self_pairs.size(); ++p) {
+    const auto [a, b] = m.self_pairs[p];
+    if (m.table_clears(qv, static_cast<int>(p), true) || !m.pair_touches(X, a, b)) continue;
     Contact contact;
     contact.robot_part = shapes[a].name;
     contact.other = shapes[b].name;

@@ -700,6 +700,22 @@ TEST(Backends, FastEdgeCertificatesHaveNoFalseNegatives) {
   }
 }
 
+// check() (the contacts) and is_valid() of the fast checker agree: both skip what the
+// configuration cells certify and report the same early contacts.
+TEST(Backends, FastCheckAgreesWithIsValid) {
+  const Backends& b = scene_backends("truck_loading");
+  std::mt19937_64 rng(derive_seed(5, "fast_check_agrees"));
+  ContactAllowance dig;
+  dig.bucket_terrain = true;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector4d q = random_q(rng);
+    const ContactAllowance& allow = i % 2 == 0 ? dig : ContactAllowance{};
+    const CollisionResult result = b.fast->check(q, allow);
+    ASSERT_EQ(result.valid, b.fast->is_valid(q, allow))
+        << q.transpose() << " dig " << allow.bucket_terrain << ": " << result.reason;
+  }
+}
+
 TEST(Backends, CoarserOctreeDepthIsConservative) {
   const Scene& scene = shipped("truck_loading");
   const VoxelMap map = oracle_voxel_map(scene, kRes);
