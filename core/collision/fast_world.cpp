@@ -495,6 +495,16 @@ struct FastWorld::Impl {
     // The lanes' cells (CellTable) and the lanes in which they clear an item.
     uint16_t cell_bits[kMaxTables][W];
     for (size_t t = 0; t < tables.size(); ++t) {
+      // A table whose items the caller's masks already close in every lane is not read.
+      const Mask* item_masks = tables[t].pairs ? pair_masks : shape_masks;
+      bool needed = item_masks == nullptr;
+      for (size_t k = 0; !needed && k < tables[t].items.size(); ++k) {
+        needed = (mask & item_masks[tables[t].items[k]]) != 0;
+      }
+      if (!needed) {
+        std::fill(cell_bits[t], cell_bits[t] + W, uint16_t{0});
+        continue;
+      }
       for (int l = 0; l < W; ++l) {
         const float ql[kNumJoints] = {q[0][l], q[1][l], q[2][l], q[3][l]};
         cell_bits[t][l] = tables[t].bits[tables[t].cell(ql)];
