@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/collision/fast_math.h"
 #include "core/collision/link_shapes_fcl.h"
 
 namespace backhoe {
@@ -124,7 +125,58 @@ struct FastWorld::Impl {
   std::array<Eigen::Isometry3d, kNumLinks> X_PJ;            // joint frame of link i in its parent
   std::array<Eigen::Vector3d, kNumLinks> axis_J;
   Pose3f X_WL0_f;
-  float joint_r[kNumLinks][9], joint_t[kNumLinks][3], axis_f[kNumLinks][3];
+  float joint_r[kNumLinks][9], joint_t[kNumLinks][3];
+  // R_PJ K and R_PJ K^2 (K the cross-product matrix of the joint axis), row-major.
+  float joint_rk[kNumLinks][9], joint_rkk[kNumLinks][9];
+  // Link 1 in W: R = link1_r0 + sin q0 link1_r1 + (1 - cos q0) link1_r2, t = link1_t.
+  float link1_r0[9], link1_r1[9], link1_r2[9], link1_t[3];
+  // Bound [m] of the float FK's position error (sincos_lanes, products), added to every
+  // sphere's radius so the float poses never make a sphere look free that is not.
+  float fk_pad = 0.0f;
+  std::vector<float> centre_norm;  // |c_L| of every sphere node [m]
+  // A node whose centre is inside its shape is a contact when the field stores at most this
+  // [mm] in the centre's cell: then some occupied voxel's content is within
+  // near_mm + 1 mm + 3 sqrt(3)/2 res of the centre, as close as a leaf the field rejects can be
+  // (sqrt(3)/2 max_leaf + 2 sqrt(3) res), so contacts found early are no farther than those
+  // found at the leaves.
+  uint16_t near_mm = 0;
+  // Certificates of configuration cells, built once: the joint-limit box of the joints that
+  // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
+  // relative pose (those between the two links) cut into cells; a cell's bit k is set when
+  // item k (a shape or a pair) is free in every configuration of the cell (certify_motion over
+  // the cell). A check skips the items its cell clears.
+  struct CellTable {
+    int first = 0, dims = 0;  // joints first .. first + dims - 1
+    int n[kNumJoints] = {}, stride[kNumJoints] = {};
+    float lo[kNumJoints] = {}, inv_w[kNumJoints] = {};
+    bool pairs = false;      // items are self pairs, else shapes
+    std::vector<int> items;  // at most 16
+    std::vector<uint16_t> bits;
+    int cell(const float* q) const {  // q: one float per joint
+      int index = 0;
+      for (int d = 0; d < dims; ++d) {
+        const int c = static_cast<int>((q[first + d] - lo[d]) * inv_w[d]);
+        index += std::clamp(c, 0, n[d] - 1) * stride[d];
+      }
+      return index;
+    }
+  };
+  std::vector<CellTable> tables;  // at most kMaxTables
+  // The table and bit that certify each shape and self pair (-1: none).
+  std::vector<int8_t> shape_table, shape_bit, pair_table, pair_bit;
+  // True when the cell of q (one float per joint) certifies shape `item` (self pair with
+  // `pair`): what invalid_lanes() skips, so check() reports the contacts is_valid() sees.
+  bool table_clears(const float* q, int item, bool pair) const {
+    const std::vector<int8_t>& table = pair ? pair_table : shape_table;
+    if (tables.empty() || table[item] < 0) return false;
+    const CellTable& t = tables[table[item]];
+    return ((t.bits[t.cell(q)] >> (pair ? pair_bit : shape_bit)[item]) & 1u) != 0;
+  }
+  void build_tables();
+  void precompute_fk_bounds();
+  // lever[link][j]: the sum of the joint origins' offsets from joint j's origin to the link's
+  // origin along the chain [m] (0 for joints after the link).
+  double lever[kNumLinks][kNumJoints + 1] = {};
   std::vector<int> env_shapes;  // shapes tested against the map (not the undercarriage)
   std::vector<std::pair<int, int>> self_pairs;
   std::vector<char> bucket;
@@ -152,35 +204,49 @@ struct FastWorld::Impl {
 
   // Fused FK of W configurations in float: X_WL(i) = X_WL(i - 1) X_PJ(i) Rot(axis_J(i), q),
   // Rodrigues; every product is a loop over the lanes (vectorised). q[j][l]: joint j, lane l.
+  //
+  // Link 1 comes straight from the products with the base pose folded in (link1_*). The
+  // bucket_tip frame (no shape on it) is computed only with `tip`; otherwise it holds the
+  // bucket's pose.
   template <int W>
-  void fk(const float (&q)[kNumJoints][W], PosesW<W>* X) const {
+  void fk(const float (&q)[kNumJoints][W], PosesW<W>* X, bool tip = false) const {
     for (int k = 0; k < 9; ++k) {
       for (int l = 0; l < W; ++l) X->r[0][k][l] = X_WL0_f.r[k];
     }
     for (int k = 0; k < 3; ++k) {
       for (int l = 0; l < W; ++l) X->t[0][k][l] = X_WL0_f.t[k];
     }
-    for (int i = 1; i < kNumLinks; ++i) {
-      float m[9][W];  // R_PJ * Rot(axis, q)
+    {
+      float s[W], c[W];
+      sincos_lanes(q[0], s, c, W);
+      for (int k = 0; k < 9; ++k) {
+        for (int l = 0; l < W; ++l) {
+          X->r[1][k][l] = link1_r0[k] + s[l] * link1_r1[k] + (1.0f - c[l]) * link1_r2[k];
+        }
+      }
+      for (int k = 0; k < 3; ++k) {
+        for (int l = 0; l < W; ++l) X->t[1][k][l] = link1_t[k];
+      }
+    }
+    for (int i = 2; i < kNumLinks; ++i) {
+      if (i > kNumJoints && !tip) {
+        for (int k = 0; k < 9; ++k) {
+          for (int l = 0; l < W; ++l) X->r[i][k][l] = X->r[i - 1][k][l];
+        }
+        for (int k = 0; k < 3; ++k) {
+          for (int l = 0; l < W; ++l) X->t[i][k][l] = X->t[i - 1][k][l];
+        }
+        continue;
+      }
+      float m[9][W];  // R_PJ * Rot(axis, q) = R_PJ (I + sin q K + (1 - cos q) K^2), Rodrigues
       const float* a = joint_r[i];
       if (i <= kNumJoints) {
-        const float x = axis_f[i][0], y = axis_f[i][1], z = axis_f[i][2];
         float s[W], c[W];
-        for (int l = 0; l < W; ++l) {
-          s[l] = std::sin(q[i - 1][l]);
-          c[l] = std::cos(q[i - 1][l]);
-        }
-        for (int l = 0; l < W; ++l) {
-          const float t = 1.0f - c[l];
-          const float rot[9] = {t * x * x + c[l],     t * x * y - s[l] * z, t * x * z + s[l] * y,
-                                t * x * y + s[l] * z, t * y * y + c[l],     t * y * z - s[l] * x,
-                                t * x * z - s[l] * y, t * y * z + s[l] * x, t * z * z + c[l]};
-          for (int r = 0; r < 3; ++r) {
-            for (int k = 0; k < 3; ++k) {
-              m[3 * r + k][l] =
-                  a[3 * r] * rot[k] + a[3 * r + 1] * rot[3 + k] + a[3 * r + 2] * rot[6 + k];
-            }
-          }
+        sincos_lanes(q[i - 1], s, c, W);
+        const float* p1 = joint_rk[i];
+        const float* p2 = joint_rkk[i];
+        for (int k = 0; k < 9; ++k) {
+          for (int l = 0; l < W; ++l) m[k][l] = a[k] + s[l] * p1[k] + (1.0f - c[l]) * p2[k];
         }
       } else {
         for (int k = 0; k < 9; ++k) {
@@ -210,7 +276,7 @@ struct FastWorld::Impl {
     float qf[kNumJoints][1];
     for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
     PosesW<1> X;
-    fk<1>(qf, &X);
+    fk<1>(qf, &X, true);
     for (int i = 0; i < kNumLinks; ++i) (*out)[i] = X.lane(i, 0);
   }
 
@@ -222,9 +288,14 @@ struct FastWorld::Impl {
   // in every lane skips its subtree; the lanes where it is not descend. Returns the lanes in
   // which some leaf is not certainly free (stopping at the first such leaf: early exit), and
   // that leaf in *leaf_hit when given.
+  //
+  // grow_m + grow_per_m * |c_L| is added to every node's radius (c_L its centre in the link
+  // frame): a motion's bound of the node's displacement (motion_growth()), 0 for a single
+  // configuration.
   template <int W>
   Mask shape_hits(const PosesW<W>& X, int s, const DistanceField& f, Mask mask,
-                  int* leaf_hit = nullptr) const {
+                  int* leaf_hit = nullptr, float grow_m = 0.0f, float grow_per_m = 0.0f,
+                  int max_nodes = std::numeric_limits<int>::max()) const {
     const auto& R = X.r[link_of(s)];
     const auto& T = X.t[link_of(s)];
     const SphereModel::Shape& shape = model.shapes[s];
@@ -238,19 +309,23 @@ struct FastWorld::Impl {
     const float* mx = model.x.data();
     const float* my = model.y.data();
     const float* mz = model.z.data();
+    const bool grown = grow_m != 0.0f || grow_per_m != 0.0f;
     for (int i = shape.root; i < shape.end;) {
       while (top > 0 && i >= stack[top - 1].end) cur = stack[--top].mask;
+      if (--max_nodes < 0) return cur;  // out of budget: the lanes left are not known free
       float wx[W], wy[W], wz[W];
       for (int l = 0; l < W; ++l) {
         wx[l] = R[0][l] * mx[i] + R[1][l] * my[i] + R[2][l] * mz[i] + T[0][l];
         wy[l] = R[3][l] * mx[i] + R[4][l] * my[i] + R[5][l] * mz[i] + T[1][l];
         wz[l] = R[6][l] * mx[i] + R[7][l] * my[i] + R[8][l] * mz[i] + T[2][l];
       }
-      Mask hit = 0;
-      const float radius = model.r[i];
+      Mask hit = 0, near = 0;
+      const float radius = model.r[i] + fk_pad + grow_m + grow_per_m * centre_norm[i];
       for (int l = 0; l < W; ++l) {
         if ((cur >> l) & 1u) {
-          hit |= f.sphere_free(wx[l], wy[l], wz[l], radius) ? 0u : (1u << l);
+          const int state = f.sphere_state(wx[l], wy[l], wz[l], radius, near_mm);
+          hit |= state != 0 ? (1u << l) : 0u;
+          near |= state == 2 ? (1u << l) : 0u;
         }
       }
       const int next = model.skip[i];
@@ -259,6 +334,11 @@ struct FastWorld::Impl {
       } else if (next == i + 1) {
         if (leaf_hit != nullptr) *leaf_hit = i;
         return hit;
+      } else if (near != 0 && model.inside[i] && !grown) {
+        // Occupied content this close to a point of the shape is within the padding a leaf
+        // would report (near_mm): a contact, without descending to the leaf.
+        if (leaf_hit != nullptr) *leaf_hit = i;
+        return near;
       } else {
         stack[top++] = {next, cur};
         cur = hit;
@@ -274,7 +354,7 @@ struct FastWorld::Impl {
     for (int i = shape.root; i < shape.end;) {
       float c[3];
       X.apply(Eigen::Vector3f(model.x[i], model.y[i], model.z[i]), c);
-      const float lb = f.lower_bound(c[0], c[1], c[2]) - model.r[i];
+      const float lb = f.lower_bound(c[0], c[1], c[2]) - model.r[i] - fk_pad;
       if (lb >= best) {
         i = model.skip[i];
       } else {
@@ -299,7 +379,7 @@ struct FastWorld::Impl {
       float ca[3], cb[3];
       Xa.apply(Eigen::Vector3f(model.x[na], model.y[na], model.z[na]), ca);
       Xb.apply(Eigen::Vector3f(model.x[nb], model.y[nb], model.z[nb]), cb);
-      const float d = std::sqrt(dist2(ca, cb)) - model.r[na] - model.r[nb];
+      const float d = std::sqrt(dist2(ca, cb)) - model.r[na] - model.r[nb] - 2.0f * fk_pad;
       if (d >= best) continue;
       const bool leaf_a = model.is_leaf(na), leaf_b = model.is_leaf(nb);
       if (leaf_a && leaf_b) {
@@ -327,7 +407,8 @@ struct FastWorld::Impl {
   // slack, so rounding never hides a contact FCL reports), anything else by their leaves.
   bool pair_touches(const LinkPoses3f& X, int a, int b) const {
     if (is_box[a] && is_box[b]) {
-      return obb_overlap(world_box(X[link_of(a)], a), world_box(X[link_of(b)], b), 1e-5f);
+      return obb_overlap(world_box(X[link_of(a)], a), world_box(X[link_of(b)], b),
+                         1e-5f + 2.0f * fk_pad);
     }
     constexpr float kTouch_m = 1e-5f;
     return pair_clearance(X, a, b, kTouch_m, true) < kTouch_m;
@@ -337,12 +418,21 @@ struct FastWorld::Impl {
   // vectorised pass, per pair their distance, the exact test only in the lanes where they
   // overlap.
   template <int W>
-  Mask self_hits(const PosesW<W>& X, Mask mask) const {
+  Mask self_hits(const PosesW<W>& X, Mask mask, const Mask* pair_masks = nullptr) const {
     constexpr float kTouch_m = 1e-5f;
     constexpr int kMaxShapes = 32;
     float c[kMaxShapes][3][W];
     const int shapes = std::min<int>(kMaxShapes, static_cast<int>(model.shapes.size()));
+    // Root centres only of the shapes of pairs still open.
+    uint32_t need = 0;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      if (pair_masks != nullptr && (mask & pair_masks[p]) == 0) continue;
+      const auto [a, b] = self_pairs[p];
+      if (a < shapes) need |= 1u << a;
+      if (b < shapes) need |= 1u << b;
+    }
     for (int s = 0; s < shapes; ++s) {
+      if (!((need >> s) & 1u)) continue;
       const int link = link_of(s), root = model.shapes[s].root;
       for (int k = 0; k < 3; ++k) {
         for (int l = 0; l < W; ++l) {
@@ -352,8 +442,12 @@ struct FastWorld::Impl {
         }
       }
     }
-    for (const auto& [a, b] : self_pairs) {
-      const float reach = model.r[model.shapes[a].root] + model.r[model.shapes[b].root] + kTouch_m;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      const Mask pair_mask = pair_masks != nullptr ? mask & pair_masks[p] : mask;
+      if (pair_mask == 0) continue;
+      const auto [a, b] = self_pairs[p];
+      const float reach =
+          model.r[model.shapes[a].root] + model.r[model.shapes[b].root] + kTouch_m + 2.0f * fk_pad;
       Mask near = 0;
       for (int l = 0; l < W; ++l) {
         float d2 = 0.0f;
@@ -362,7 +456,7 @@ struct FastWorld::Impl {
         }
         near |= d2 < reach * reach ? (1u << l) : 0u;
       }
-      near &= mask;
+      near &= pair_mask;
       for (int l = 0; near != 0 && l < W; ++l) {
         if (!((near >> l) & 1u)) continue;
         LinkPoses3f lane;
@@ -377,9 +471,12 @@ struct FastWorld::Impl {
   // The lanes of `mask` that are not valid (0: all valid), exiting at the first found. The
   // bucket's shapes go against the field without terrain in the lanes where the allowance
   // (its zone resolved per lane at the lane's tip) lets the bucket touch the terrain.
+  //
+  // With shape_masks / pair_masks (indexed by shape and self pair), shape s is tested only in
+  // the lanes of mask & shape_masks[s] (the others are known free), pair p likewise.
   template <int W>
-  Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask,
-                     const ContactAllowance& allow) const {
+  Mask invalid_lanes(const float (&q)[kNumJoints][W], Mask mask, const ContactAllowance& allow,
+                     const Mask* shape_masks = nullptr, const Mask* pair_masks = nullptr) const {
     PosesW<W> X;
     fk<W>(q, &X);
     Mask dig = allow.bucket_terrain ? mask : 0u;
@@ -395,16 +492,50 @@ struct FastWorld::Impl {
       }
       dig &= mask;
     }
+    // The lanes' cells (CellTable) and the lanes in which they clear an item.
+    uint16_t cell_bits[kMaxTables][W];
+    for (size_t t = 0; t < tables.size(); ++t) {
+      // A table whose items the caller's masks already close in every lane is not read.
+      const Mask* item_masks = tables[t].pairs ? pair_masks : shape_masks;
+      bool needed = item_masks == nullptr;
+      for (size_t k = 0; !needed && k < tables[t].items.size(); ++k) {
+        needed = (mask & item_masks[tables[t].items[k]]) != 0;
+      }
+      if (!needed) {
+        std::fill(cell_bits[t], cell_bits[t] + W, uint16_t{0});
+        continue;
+      }
+      for (int l = 0; l < W; ++l) {
+        const float ql[kNumJoints] = {q[0][l], q[1][l], q[2][l], q[3][l]};
+        cell_bits[t][l] = tables[t].bits[tables[t].cell(ql)];
+      }
+    }
+    const auto cleared = [&](int8_t table, int8_t bit) {
+      Mask lanes = 0;
+      if (table < 0) return lanes;
+      for (int l = 0; l < W; ++l) lanes |= ((cell_bits[table][l] >> bit) & 1u) << l;
+      return lanes;
+    };
     for (int s : env_shapes) {
-      if (bucket[s] && obstacles && dig != 0) {
-        if (const Mask hit = shape_hits<W>(X, s, *obstacles, dig)) return hit;
-        if ((mask & ~dig) == 0) continue;
-        if (const Mask hit = shape_hits<W>(X, s, *all, mask & ~dig)) return hit;
-      } else if (const Mask hit = shape_hits<W>(X, s, *all, mask)) {
+      Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
+      if (!tables.empty()) lanes &= ~cleared(shape_table[s], shape_bit[s]);
+      if (lanes == 0) continue;
+      const Mask digging = dig & lanes;
+      if (bucket[s] && obstacles && digging != 0) {
+        if (const Mask hit = shape_hits<W>(X, s, *obstacles, digging)) return hit;
+        if ((lanes & ~digging) == 0) continue;
+        if (const Mask hit = shape_hits<W>(X, s, *all, lanes & ~digging)) return hit;
+      } else if (const Mask hit = shape_hits<W>(X, s, *all, lanes)) {
         return hit;
       }
     }
-    return self_hits<W>(X, mask);
+    if (tables.empty()) return self_hits<W>(X, mask, pair_masks);
+    Mask pairs_open[kMaxTablePairs];
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      pairs_open[p] =
+          (pair_masks != nullptr ? pair_masks[p] : ~0u) & ~cleared(pair_table[p], pair_bit[p]);
+    }
+    return self_hits<W>(X, mask, pairs_open);
   }
 
   bool valid(const Eigen::Vector4d& q, const ContactAllowance& allow) const {
@@ -412,7 +543,135 @@ struct FastWorld::Impl {
     for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
     return invalid_lanes<1>(qf, 1u, allow) == 0;
   }
+
+  // How far a point of link `link` can move while the joints go from qa to qb along the
+  // straight line, from the configuration halfway: each joint j turns by at most h_j = |qb_j -
+  // qa_j| / 2 from there, and moves a point at most h_j times its distance from the joint's
+  // axis, which is at most lever[link][j] + |p_L| (the joint origins' offsets along the chain,
+  // whatever the configuration, plus the point's distance from its link origin). Returns
+  // (grow_m, grow_per_m): the bound is grow_m + grow_per_m |p_L|.
+  // With `from` > 0, the motion relative to link `from` (joints up to `from` move both alike).
+  std::pair<float, float> motion_growth(int link, const Eigen::Vector4d& qa,
+                                        const Eigen::Vector4d& qb, int from = 0) const {
+    double grow = 0.0, per = 0.0;
+    for (int j = from + 1; j <= std::min(link, kNumJoints); ++j) {
+      const double h = 0.5 * std::abs(qb(j - 1) - qa(j - 1));
+      grow += h * lever[link][j];
+      per += h;
+    }
+    // Rounded up so float never shrinks the bound.
+    return {static_cast<float>(grow * (1.0 + 1e-6)), static_cast<float>(per * (1.0 + 1e-6))};
+  }
+
+  // Which shapes and self pairs are free in every configuration of the straight motion qa ->
+  // qb: one FK at the middle, every sphere grown by its displacement bound (motion_growth()),
+  // boxes of a pair separated by more than both displacements. Only the shapes and pairs still
+  // set in *shape_open / *pair_open are tried; the certified ones are cleared. The bucket is
+  // held against the field with terrain unless the allowance lets it dig everywhere (a zone
+  // is resolved per configuration, so its certificate must hold without the allowance).
+  // Nodes a shape's certificate may visit: near a surface the grown spheres are not free and
+  // a deeper walk would cost more than the checks it saves.
+  static constexpr int kCertifyNodes = 8;
+  static constexpr int kMaxTableItems = 32;  // shapes with tables: index below this
+  static constexpr int kMaxTablePairs = 64;  // tables are built only if pairs fit
+  static constexpr int kMaxTables = 16;
+  void certify_motion(const Eigen::Vector4d& qa, const Eigen::Vector4d& qb,
+                      const ContactAllowance& allow, char* shape_open, char* pair_open,
+                      int max_nodes = kCertifyNodes) const {
+    const Eigen::Vector4d qm = 0.5 * (qa + qb);
+    float qf[kNumJoints][1];
+    for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(qm(j));
+    PosesW<1> X;
+    fk<1>(qf, &X);
+    std::array<std::pair<float, float>, kNumLinks> growth;
+    for (int link = 0; link < kNumLinks; ++link) growth[link] = motion_growth(link, qa, qb);
+    for (int s : env_shapes) {
+      if (!shape_open[s]) continue;
+      const DistanceField& f = (allow.bucket_terrain && bucket[s] && obstacles) ? *obstacles : *all;
+      const auto [grow, per] = growth[link_of(s)];
+      if (shape_hits<1>(X, s, f, 1u, nullptr, grow, per, max_nodes) == 0) shape_open[s] = 0;
+    }
+    LinkPoses3f poses;
+    bool have_poses = false;
+    for (size_t p = 0; p < self_pairs.size(); ++p) {
+      if (!pair_open[p]) continue;
+      const auto [a, b] = self_pairs[p];
+      const int ra = model.shapes[a].root, rb = model.shapes[b].root;
+      // The pair's distance only depends on the joints between the two links: in the frame of
+      // the nearer link the other one moves by at most d (every point within its root sphere).
+      const int la = link_of(a), lb = link_of(b);
+      const int near_link = std::min(la, lb), far_link = std::max(la, lb);
+      const int far_root = la < lb ? rb : ra;
+      const auto [g, per] = motion_growth(far_link, qa, qb, near_link);
+      const float d = g + per * (centre_norm[far_root] + model.r[far_root]);
+      constexpr float kTouch_m = 1e-5f;
+      const float slack = kTouch_m + 2.0f * fk_pad + d;
+      if (!have_poses) {
+        for (int i = 0; i < kNumLinks; ++i) poses[i] = X.lane(i, 0);
+        have_poses = true;
+      }
+      float ca[3], cb[3];
+      poses[link_of(a)].apply(Eigen::Vector3f(model.x[ra], model.y[ra], model.z[ra]), ca);
+      poses[link_of(b)].apply(Eigen::Vector3f(model.x[rb], model.y[rb], model.z[rb]), cb);
+      const float reach = model.r[ra] + model.r[rb] + slack;
+      bool free = dist2(ca, cb) >= reach * reach;
+      if (!free && is_box[a] && is_box[b]) {
+        free =
+            !obb_overlap(world_box(poses[link_of(a)], a), world_box(poses[link_of(b)], b), slack);
+      }
+      if (free) pair_open[p] = 0;
+    }
+  }
 };
+
+// The float FK's precomputed products for link 1, its error bound (fk_pad), and the levers
+// and node distances of the motion bounds (motion_growth()).
+void FastWorld::Impl::precompute_fk_bounds() {
+  {
+    const Eigen::Matrix3d R0 = X_WL0.linear() * X_PJ[1].linear();
+    const Eigen::Vector3d& w = axis_J[1];
+    Eigen::Matrix3d K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const Eigen::Matrix3d R1 = R0 * K, R2 = R1 * K;
+    const Eigen::Vector3d t1 = X_WL0 * X_PJ[1].translation();
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        link1_r0[3 * r + k] = static_cast<float>(R0(r, k));
+        link1_r1[3 * r + k] = static_cast<float>(R1(r, k));
+        link1_r2[3 * r + k] = static_cast<float>(R2(r, k));
+      }
+      link1_t[r] = static_cast<float>(t1(r));
+    }
+  }
+  {
+    // Every FK position is within `reach` of W's origin; each joint's sine and cosine are off
+    // by at most kSinCosMaxError and each of the ~16 float operations on a chain by an epsilon,
+    // relative to that reach.
+    double reach = X_WL0.translation().norm();
+    for (int i = 1; i < kNumLinks; ++i) reach += X_PJ[i].translation().norm();
+    double node = 0.0;
+    for (size_t n = 0; n < model.num_nodes(); ++n) {
+      node =
+          std::max(node, Eigen::Vector3d(model.x[n], model.y[n], model.z[n]).norm() + model.r[n]);
+    }
+    reach += node;
+    centre_norm.resize(model.num_nodes());
+    for (size_t n = 0; n < model.num_nodes(); ++n) {
+      centre_norm[n] = static_cast<float>(
+          Eigen::Vector3d(model.x[n], model.y[n], model.z[n]).norm() * (1.0 + 1e-6));
+    }
+    for (int link = 1; link < kNumLinks; ++link) {
+      for (int j = 1; j <= std::min(link, kNumJoints); ++j) {
+        double sum = 0.0;
+        for (int k = j + 1; k <= link; ++k) sum += X_PJ[k].translation().norm();
+        lever[link][j] = sum;
+      }
+    }
+    fk_pad = static_cast<float>((kNumJoints * static_cast<double>(kSinCosMaxError) +
+                                 16.0 * std::numeric_limits<float>::epsilon()) *
+                                reach);
+  }
+}
 
 FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const VoxelMap& map,
                      const FastWorldOptions& options)
@@ -457,8 +716,18 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
     const Pose3f p = to_pose3f(m.X_PJ[i]);
     std::copy(p.r, p.r + 9, m.joint_r[i]);
     std::copy(p.t, p.t + 3, m.joint_t[i]);
-    for (int k = 0; k < 3; ++k) m.axis_f[i][k] = static_cast<float>(m.axis_J[i](k));
+    const Eigen::Vector3d& w = m.axis_J[i];
+    Eigen::Matrix3d K;
+    K << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+    const Eigen::Matrix3d RK = m.X_PJ[i].linear() * K, RKK = RK * K;
+    for (int r = 0; r < 3; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        m.joint_rk[i][3 * r + k] = static_cast<float>(RK(r, k));
+        m.joint_rkk[i][3 * r + k] = static_cast<float>(RKK(r, k));
+      }
+    }
   }
+  m.precompute_fk_bounds();
   // A broken FK here would make every answer wrong: check it against the model and stop.
   for (const Eigen::Vector4d& q :
        {Eigen::Vector4d(0.3, 0.2, 1.1, 0.7), Eigen::Vector4d(-2.0, -0.4, 2.0, -0.5)}) {
@@ -503,6 +772,96 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   // configurations in collision exit early.
   std::stable_sort(m.env_shapes.begin(), m.env_shapes.end(),
                    [&](int a, int b) { return m.model.shapes[a].link > m.model.shapes[b].link; });
+  {
+    const double near_m = std::sqrt(3.0) / 2.0 * (options.spheres.max_leaf_m + map.resolution_m);
+    m.near_mm = static_cast<uint16_t>(std::clamp(std::floor(near_m * 1000.0) - 2.0, 0.0, 60000.0));
+  }
+  m.build_tables();
+}
+
+void FastWorld::Impl::build_tables() {
+  if (model.shapes.size() > static_cast<size_t>(kMaxTableItems) ||
+      self_pairs.size() > static_cast<size_t>(kMaxTablePairs)) {
+    return;
+  }
+  // Cells per joint by the number of joints (at most 4096 cells a table); a cell is widened by
+  // kMargin so float rounding of q never puts a configuration outside the cell it reads.
+  constexpr double kMargin = 1e-4;
+  constexpr int kCellsPerJoint[] = {0, 1024, 64, 16};
+  constexpr int kTableNodes = 256;  // node budget of a cell's certificate (built once)
+  shape_table.assign(model.shapes.size(), -1);
+  shape_bit.assign(model.shapes.size(), 0);
+  pair_table.assign(self_pairs.size(), -1);
+  pair_bit.assign(self_pairs.size(), 0);
+  const auto& limits = robot->limits();
+  const auto make = [&](int first, int dims, bool pairs, const std::vector<int>& items) {
+    for (size_t start = 0; start < items.size(); start += 16) {
+      CellTable t;
+      t.first = first;
+      t.dims = dims;
+      t.pairs = pairs;
+      t.items.assign(items.begin() + start, items.begin() + std::min(items.size(), start + 16));
+      int total = 1;
+      double lo[kNumJoints], w[kNumJoints];
+      for (int d = 0; d < dims; ++d) {
+        const JointLimits& lim = limits[first + d];
+        t.n[d] = kCellsPerJoint[dims];
+        t.stride[d] = total;
+        total *= t.n[d];
+        lo[d] = lim.lower_rad;
+        w[d] = (lim.upper_rad - lim.lower_rad) / t.n[d];
+        t.lo[d] = static_cast<float>(lo[d]);
+        t.inv_w[d] = static_cast<float>(1.0 / w[d]);
+      }
+      t.bits.assign(static_cast<size_t>(total), 0);
+      std::vector<char> shape_open(model.shapes.size()), pair_open(self_pairs.size());
+      for (int cell = 0; cell < total; ++cell) {
+        Eigen::Vector4d qa, qb;
+        for (int j = 0; j < kNumJoints; ++j) {
+          qa(j) = qb(j) = 0.5 * (limits[j].lower_rad + limits[j].upper_rad);
+        }
+        for (int d = 0; d < dims; ++d) {
+          const int c = (cell / t.stride[d]) % t.n[d];
+          qa(first + d) = lo[d] + c * w[d] - kMargin;
+          qb(first + d) = lo[d] + (c + 1) * w[d] + kMargin;
+        }
+        std::fill(shape_open.begin(), shape_open.end(), 0);
+        std::fill(pair_open.begin(), pair_open.end(), 0);
+        for (int item : t.items) (pairs ? pair_open : shape_open)[item] = 1;
+        certify_motion(qa, qb, ContactAllowance{}, shape_open.data(), pair_open.data(),
+                       kTableNodes);
+        for (size_t k = 0; k < t.items.size(); ++k) {
+          if (!(pairs ? pair_open : shape_open)[t.items[k]]) t.bits[cell] |= 1u << k;
+        }
+      }
+      if (tables.size() >= static_cast<size_t>(kMaxTables)) return;
+      for (size_t k = 0; k < t.items.size(); ++k) {
+        (pairs ? pair_table : shape_table)[t.items[k]] = static_cast<int8_t>(tables.size());
+        (pairs ? pair_bit : shape_bit)[t.items[k]] = static_cast<int8_t>(k);
+      }
+      tables.push_back(std::move(t));
+    }
+  };
+  // Shapes moved by one or two joints (the house by the swing, the boom by swing and boom).
+  for (int link = 1; link <= 2; ++link) {
+    std::vector<int> items;
+    for (int s : env_shapes) {
+      if (link_of(s) == link) items.push_back(s);
+    }
+    if (!items.empty()) make(0, link, false, items);
+  }
+  // Self pairs whose relative pose depends on at most three joints, by pair of links.
+  for (int near = 0; near < kNumLinks; ++near) {
+    for (int far = near + 1; far < kNumLinks && far - near <= 3; ++far) {
+      std::vector<int> items;
+      for (size_t p = 0; p < self_pairs.size(); ++p) {
+        const int la = link_of(self_pairs[p].first), lb = link_of(self_pairs[p].second);
+        if (std::min(la, lb) == near && std::max(la, lb) == far)
+          items.push_back(static_cast<int>(p));
+      }
+      if (!items.empty()) make(near, far - near, true, items);
+    }
+  }
 }
 
 FastWorld::~FastWorld() = default;
@@ -520,12 +879,14 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
   float qf[kNumJoints][1];
   for (int j = 0; j < kNumJoints; ++j) qf[j][0] = static_cast<float>(q(j));
   PosesW<1> X1;
-  m.fk<1>(qf, &X1);
+  m.fk<1>(qf, &X1, true);
   LinkPoses3f X;
   for (int i = 0; i < kNumLinks; ++i) X[i] = X1.lane(i, 0);
   const auto& shapes = robot().collision_shapes();
+  const float qv[kNumJoints] = {qf[0][0], qf[1][0], qf[2][0], qf[3][0]};
   for (int s : m.env_shapes) {
     int leaf = -1;
+    if (m.table_clears(qv, s, false)) continue;
     if (m.shape_hits<1>(X1, s, m.field_for(s, allow), 1u, &leaf) == 0) continue;
     Contact contact;
     contact.robot_part = shapes[s].name;
@@ -537,8 +898,9 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
     contact.other = terrain_only ? "terrain" : "map";
     out->contacts.push_back(std::move(contact));
   }
-  for (const auto& [a, b] : m.self_pairs) {
-    if (!m.pair_touches(X, a, b)) continue;
+  for (size_t p = 0; p < m.self_pairs.size(); ++p) {
+    const auto [a, b] = m.self_pairs[p];
+    if (m.table_clears(qv, static_cast<int>(p), true) || !m.pair_touches(X, a, b)) continue;
     Contact contact;
     contact.robot_part = shapes[a].name;
     contact.other = shapes[b].name;
@@ -613,11 +975,84 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
       if (!done[i]) order.push_back(i);
     }
   }
+  // Certificates first: the shapes and self pairs free over the whole motion (their spheres
+  // grown by how far they can move, Impl::certify_motion), then, for what is still open, over
+  // its halves (when each keeps at least two configurations). A packet tests
+  // a shape or pair only in the lanes whose piece did not clear it, and a packet with nothing
+  // open is not computed. In the open a whole edge costs one FK and a few lookups.
+  const Impl& m = *impl_;
+  const int num_shapes = static_cast<int>(m.model.shapes.size());
+  const int num_pairs = static_cast<int>(m.self_pairs.size());
+  thread_local std::vector<char> shape_open, pair_open, next_shape, next_pair;
+  shape_open.assign(static_cast<size_t>(num_shapes), 0);
+  for (int s : m.env_shapes) shape_open[s] = 1;
+  pair_open.assign(static_cast<size_t>(num_pairs), 1);
+  m.certify_motion(q0, q1, allow, shape_open.data(), pair_open.data());
+  int pieces = 1;
+  const auto any_open = [&](int k) {
+    return std::any_of(shape_open.begin() + k * num_shapes,
+                       shape_open.begin() + (k + 1) * num_shapes, [](char c) { return c; }) ||
+           std::any_of(pair_open.begin() + k * num_pairs, pair_open.begin() + (k + 1) * num_pairs,
+                       [](char c) { return c; });
+  };
+  bool open = any_open(0);
+  constexpr int kMaxPieces = 2;  // halves; quarters cost more certificates than they save
+  while (open && 2 * pieces <= kMaxPieces && 4 * pieces <= segments) {
+    next_shape.resize(static_cast<size_t>(2 * pieces * num_shapes));
+    next_pair.resize(static_cast<size_t>(2 * pieces * num_pairs));
+    open = false;
+    for (int k = 0; k < 2 * pieces; ++k) {
+      std::copy_n(shape_open.begin() + (k / 2) * num_shapes, num_shapes,
+                  next_shape.begin() + k * num_shapes);
+      std::copy_n(pair_open.begin() + (k / 2) * num_pairs, num_pairs,
+                  next_pair.begin() + k * num_pairs);
+    }
+    shape_open.swap(next_shape);
+    pair_open.swap(next_pair);
+    pieces *= 2;
+    for (int k = 0; k < pieces; ++k) {
+      if (!any_open(k)) continue;
+      const Eigen::Vector4d qa = q0 + (static_cast<double>(k) / pieces) * (q1 - q0);
+      const Eigen::Vector4d qb =
+          k + 1 == pieces ? q1
+                          : Eigen::Vector4d(q0 + (static_cast<double>(k + 1) / pieces) * (q1 - q0));
+      m.certify_motion(qa, qb, allow, shape_open.data() + k * num_shapes,
+                       pair_open.data() + k * num_pairs);
+      open = open || any_open(k);
+    }
+  }
+  if (!open) {
+    count_checks(static_cast<uint64_t>(segments));
+    return true;
+  }
+  thread_local std::vector<Mask> shape_masks, pair_masks;
+  shape_masks.resize(static_cast<size_t>(num_shapes));
+  pair_masks.resize(static_cast<size_t>(num_pairs));
+
   const Eigen::Vector4d dq = (q1 - q0) / segments;
   uint64_t checks = 0;
   bool ok = true;
   for (size_t first = 0; first < order.size() && ok; first += kPacket) {
     const int n = static_cast<int>(std::min<size_t>(kPacket, order.size() - first));
+    // The piece of configuration i (i / segments in [k / pieces, (k + 1) / pieces]).
+    std::fill(shape_masks.begin(), shape_masks.end(), 0u);
+    std::fill(pair_masks.begin(), pair_masks.end(), 0u);
+    Mask any = 0;
+    for (int l = 0; l < n; ++l) {
+      const int i = order[first + l];
+      const int k =
+          std::min(pieces - 1, static_cast<int>(static_cast<int64_t>(i) * pieces / segments));
+      for (int s = 0; s < num_shapes; ++s) {
+        if (shape_open[k * num_shapes + s]) shape_masks[s] |= 1u << l;
+      }
+      for (int p = 0; p < num_pairs; ++p) {
+        if (pair_open[k * num_pairs + p]) pair_masks[p] |= 1u << l;
+      }
+    }
+    for (Mask s : shape_masks) any |= s;
+    for (Mask p : pair_masks) any |= p;
+    checks += static_cast<uint64_t>(n);
+    if (any == 0) continue;
     float q[kNumJoints][kPacket];
     for (int l = 0; l < kPacket; ++l) {
       const int i = order[first + std::min(l, n - 1)];
@@ -625,8 +1060,7 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
       for (int j = 0; j < kNumJoints; ++j) q[j][l] = static_cast<float>(qi(j));
     }
     const Mask mask = n == 32 ? ~0u : (1u << n) - 1u;
-    checks += static_cast<uint64_t>(n);
-    ok = impl_->invalid_lanes<kPacket>(q, mask, allow) == 0;
+    ok = m.invalid_lanes<kPacket>(q, mask, allow, shape_masks.data(), pair_masks.data()) == 0;
   }
   count_checks(checks);
   return ok;
