@@ -921,17 +921,21 @@ std::vector<Eigen::Vector4d> Backhoe::inverse_kinematics_all(const TaskPose& pos
   return out;
 }
 
-Backhoe::IkCandidates Backhoe::solve_ik(const TaskPose& pose, double swing_hint,
-                                        std::string* why_unreachable) const {
+std::array<double, 4> Backhoe::tip_in_swing_frame(const Eigen::Vector3d& p_BT) const {
   const Eigen::Vector3d up = swing_axis_;
   const Eigen::Vector3d e_t0 = up.cross(e_r0_);  // = -e_a0_
-  const Eigen::Vector3d d = pose.p - swing_point_;
-  const double h = d.dot(up);
+  const Eigen::Vector3d d = p_BT - swing_point_;
   const double x0 = d.dot(e_r0_);
   const double y0 = d.dot(e_t0);
   // sqrt, not hypot: a tip position in metres neither overflows nor underflows, and hypot's
   // care costs a fifth of the IK.
-  const double rho = std::sqrt(x0 * x0 + y0 * y0);
+  return {d.dot(up), x0, y0, std::sqrt(x0 * x0 + y0 * y0)};
+}
+
+Backhoe::IkCandidates Backhoe::solve_ik(const TaskPose& pose, double swing_hint,
+                                        std::string* why_unreachable) const {
+  const std::array<double, 4> tip = tip_in_swing_frame(pose.p);
+  const double h = tip[0], x0 = tip[1], y0 = tip[2], rho = tip[3];
   const double lat = lateral_offset_;
   const double L1 = len_[0], L2 = len_[1], L3 = len_[2];
 
@@ -1055,15 +1059,8 @@ bool Backhoe::solve_ik_within_limits(const TaskPose& pose, const Eigen::Vector4d
   // The candidates, the order and every expression that gives an angle are solve_ik()'s, and
   // the wrapping and ranking inverse_kinematics()'s, so the answer is theirs to the last bit;
   // what differs is that a candidate's joints are first checked as directions.
-  const Eigen::Vector3d up = swing_axis_;
-  const Eigen::Vector3d e_t0 = up.cross(e_r0_);
-  const Eigen::Vector3d d = pose.p - swing_point_;
-  const double h = d.dot(up);
-  const double x0 = d.dot(e_r0_);
-  const double y0 = d.dot(e_t0);
-  // sqrt, not hypot: a tip position in metres neither overflows nor underflows, and hypot's
-  // care costs a fifth of the IK.
-  const double rho = std::sqrt(x0 * x0 + y0 * y0);
+  const std::array<double, 4> tip = tip_in_swing_frame(pose.p);
+  const double h = tip[0], x0 = tip[1], y0 = tip[2], rho = tip[3];
   const double lat = lateral_offset_;
   const double L1 = len_[0], L2 = len_[1], L3 = len_[2];
   if (rho < std::abs(lat) * (1.0 - kCosineSlack)) return false;

@@ -223,6 +223,10 @@ class Backhoe {
   /// says why. swing_hint [rad] is used when the swing is undetermined (tip on the swing axis).
   IkCandidates solve_ik(const TaskPose& pose, double swing_hint,
                         std::string* why_unreachable) const;
+  /// The tip's height along the swing axis, its coordinates (x0, y0) in the zero-swing radial
+  /// and tangential directions, and its distance rho from the axis: what both IK paths start
+  /// from.
+  std::array<double, 4> tip_in_swing_frame(const Eigen::Vector3d& p_BT) const;
   /// The solution inverse_kinematics() returns when the pose has one inside the limits, found
   /// without the transcendental calls of the candidates the limits reject: every candidate's
   /// joint directions (cosine, sine) come from products, a candidate whose direction is clearly
