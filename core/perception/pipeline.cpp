@@ -430,22 +430,32 @@ Occupancy PerceptionMap::state_at(const Eigen::Vector3d& p_W) const {
   return tree_->isNodeOccupied(node) ? Occupancy::kOccupied : Occupancy::kFree;
 }
 
+namespace {
+
+// Calls fn(centre) for every voxel of resolution `res` that the leaf at `it` covers (a pruned
+// leaf covers n^3 of them).
+template <typename LeafIterator, typename Fn>
+void for_each_voxel_of_leaf(const LeafIterator& it, double res, Fn&& fn) {
+  const double size = it.getSize();
+  const int n = static_cast<int>(std::lround(size / res));
+  const octomap::point3d c = it.getCoordinate();
+  const Eigen::Vector3d corner(c.x() - 0.5 * size, c.y() - 0.5 * size, c.z() - 0.5 * size);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      for (int k = 0; k < n; ++k) fn(corner + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5));
+    }
+  }
+}
+
+}  // namespace
+
 std::vector<VoxelKey> PerceptionMap::occupied_keys() const {
   std::vector<VoxelKey> keys;
   const double res = tree_->getResolution();
   for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
     if (!tree_->isNodeOccupied(*it)) continue;
-    const double size = it.getSize();
-    const int n = static_cast<int>(std::lround(size / res));
-    const octomap::point3d c = it.getCoordinate();
-    const Eigen::Vector3d lo(c.x() - 0.5 * size, c.y() - 0.5 * size, c.z() - 0.5 * size);
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < n; ++j) {
-        for (int k = 0; k < n; ++k) {
-          keys.push_back(voxel_key(lo + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5), res));
-        }
-      }
-    }
+    for_each_voxel_of_leaf(it, res,
+                           [&](const Eigen::Vector3d& p) { keys.push_back(voxel_key(p, res)); });
   }
   std::sort(keys.begin(), keys.end(), [](const VoxelKey& a, const VoxelKey& b) {
     return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
@@ -463,21 +473,12 @@ size_t PerceptionMap::clear_occupied(const Eigen::AlignedBox3d& bounds_W,
   for (auto it = tree_->begin_leafs_bbx(lo, hi), end = tree_->end_leafs_bbx(); it != end; ++it) {
     if (!tree_->isNodeOccupied(*it)) continue;
     // A pruned leaf covers n^3 voxels of the map resolution: each is tested on its own.
-    const double size = it.getSize();
-    const int n = static_cast<int>(std::lround(size / res));
-    const octomap::point3d c = it.getCoordinate();
-    const Eigen::Vector3d corner(c.x() - 0.5 * size, c.y() - 0.5 * size, c.z() - 0.5 * size);
-    for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < n; ++j) {
-        for (int k = 0; k < n; ++k) {
-          const Eigen::Vector3d p = corner + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
-          octomap::OcTreeKey key;
-          if (taken(p) && tree_->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) {
-            cleared.push_back(key);
-          }
-        }
+    for_each_voxel_of_leaf(it, res, [&](const Eigen::Vector3d& p) {
+      octomap::OcTreeKey key;
+      if (taken(p) && tree_->coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) {
+        cleared.push_back(key);
       }
-    }
+    });
   }
   for (const octomap::OcTreeKey& key : cleared) {
     tree_->setNodeValue(key, tree_->getClampingThresMinLog(), /*lazy_eval=*/true);

@@ -140,9 +140,9 @@ struct DisparityImage {
 DisparityImage match_stereo(const StereoPair& pair);
 /// Threads of OpenCV's pool for block matching (cv::setNumThreads); 1 for one-core timing.
 void set_stereo_threads(int threads);
-/// Standard deviation of a block matcher's disparity on textured surfaces [px]: sub-pixel
-/// refinement of block matching is good to about a quarter pixel (Konolige 1997; Scharstein and
-/// Szeliski's benchmark). It sets a stereo cloud's range sigma, r^2 * sigma_d / (f b).
+/// Standard deviation of a block matcher's disparity on textured surfaces [px]: the quarter
+/// pixel usually quoted for block matching's sub-pixel refinement (an assumption of the sensor
+/// model, not measured here). It sets a stereo cloud's range sigma, r^2 * sigma_d / (f b).
 inline constexpr double kStereoDisparitySigmaPx = 0.25;
 /// Reprojects valid disparities to W (z = f * baseline / d), keeping depths up to max_range;
 /// every `pixel_step`-th pixel of every `pixel_step`-th row (>= 1). Throws std::invalid_argument
