@@ -271,6 +271,7 @@ Termination SolveClock::remaining() const {
 
 PlanResult SolveClock::finish(PlanResult result) const {
   result.stats.planning_time_s = elapsed_s();
+  result.stats.planning_cpu_s = cpu_elapsed_s();
   result.stats.collision_checks = problem_.world.check_count() - checks_before_;
   return result;
 }

@@ -98,6 +98,9 @@ struct PlanningProblem {
 
 struct PlannerStats {
   double planning_time_s = 0.0;
+  /// CPU time of the solving thread [s]: what a load-independent comparison reads (the wall
+  /// time above grows with whatever else the machine runs).
+  double planning_cpu_s = 0.0;
   uint64_t collision_checks = 0;
   uint64_t graph_states = 0;
   uint64_t iterations = 0;
@@ -241,7 +244,7 @@ class SolveClock {
   /// What is left of problem.limits for a sub-problem (each limit minus what was used; a limit
   /// that is off stays off; a used-up one is a tiny positive remainder, so exhausted at once).
   Termination remaining() const;
-  /// `result` with stats.planning_time_s and stats.collision_checks filled in.
+  /// `result` with stats.planning_time_s, planning_cpu_s and collision_checks filled in.
   PlanResult finish(PlanResult result) const;
   /// A finished failure with the given status and reason.
   PlanResult fail(PlannerStatus status, std::string message) const;

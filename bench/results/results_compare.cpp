@@ -39,8 +39,9 @@ json read_json(const fs::path& p) {
   }
 }
 
-// The median real time of the first benchmark (its "median" aggregate with repetitions) [ns].
-double calibration_ns(const json& j, const std::string& file) {
+// The median real or CPU time (`field`: "real_time" or "cpu_time") of the first benchmark (its
+// "median" aggregate with repetitions) [ns].
+double calibration_ns(const json& j, const std::string& file, const char* field) {
   if (!j.contains("benchmarks") || j["benchmarks"].empty()) {
     throw std::invalid_argument("compare: " + file + ": no benchmarks in it");
   }
@@ -54,9 +55,11 @@ double calibration_ns(const json& j, const std::string& file) {
     if (!use) continue;
     const std::string unit = b.value("time_unit", std::string("ns"));
     const double scale = unit == "ms" ? 1e6 : unit == "us" ? 1e3 : unit == "s" ? 1e9 : 1.0;
-    value = b.value("real_time", NAN) * scale;
+    value = b.value(field, NAN) * scale;
   }
-  if (!(value > 0.0)) throw std::invalid_argument("compare: " + file + ": no usable real_time");
+  if (!(value > 0.0)) {
+    throw std::invalid_argument("compare: " + file + ": no usable " + std::string(field));
+  }
   return value;
 }
 
@@ -104,17 +107,45 @@ void require_same_experiment(const fs::path& current, const fs::path& baseline) 
   }
 }
 
-// The calibration of each side [ns]; both set or the times are compared as measured.
+// The calibration of each side [ns], its wall and its CPU time; both sides set or the times are
+// compared as measured.
 struct Calibration {
-  std::optional<double> current_ns, baseline_ns;
+  std::optional<double> current_ns, baseline_ns;          ///< real_time
+  std::optional<double> current_cpu_ns, baseline_cpu_ns;  ///< cpu_time
   bool normalised() const { return current_ns && baseline_ns; }
 };
+
+// Reads both times of a calibration file into `real_ns` and `cpu_ns`.
+void read_calibration(const std::string& file, std::optional<double>* real_ns,
+                      std::optional<double>* cpu_ns) {
+  const json j = read_json(file);
+  *real_ns = calibration_ns(j, file, "real_time");
+  *cpu_ns = calibration_ns(j, file, "cpu_time");
+}
+
+// The time ratio of a group, current over baseline, normalised by the calibrations: the planning
+// thread's CPU time when both summaries have it (load-independent), else the wall clock.
+// `basis` says which ("cpu" or "wall").
+std::optional<double> time_ratio(const GroupSummary& g, const GroupSummary& b,
+                                 const Calibration& cal, std::string* basis) {
+  const bool cpu = g.median_cpu_s && b.median_cpu_s;
+  *basis = cpu ? "cpu" : "wall";
+  const auto ct = cpu ? g.median_cpu_s : g.median_time_s;
+  const auto bt = cpu ? b.median_cpu_s : b.median_time_s;
+  if (!ct || !bt || !(*bt > 0.0)) return std::nullopt;
+  double ratio = *ct / *bt;
+  const auto& cal_now = cpu ? cal.current_cpu_ns : cal.current_ns;
+  const auto& cal_base = cpu ? cal.baseline_cpu_ns : cal.baseline_ns;
+  if (cal_now && cal_base) ratio *= *cal_base / *cal_now;
+  return ratio;
+}
 
 void print_header(const CompareOptions& o, const fs::path& baseline, const Calibration& cal,
                   std::ostream& out) {
   out << "CI benchmark against " << baseline.string() << " (fail: a success rate "
       << o.max_success_drop << " lower or mean spill " << o.max_spill_rise
-      << " higher; warn: median planning time x" << o.warn_time_ratio << ", "
+      << " higher; warn: median planning time x" << o.warn_time_ratio
+      << " (the planning thread's CPU time where both summaries have it, else wall clock), "
       << (cal.normalised() ? "normalised by the calibration benchmark of each run"
                            : "NOT normalised (no calibration on one side)")
       << ")\n";
@@ -148,13 +179,9 @@ std::string compare_group(const GroupSummary& g, const GroupSummary& b, const Co
   const auto cs = g.mean_spill_fraction, bs = b.mean_spill_fraction;
   row << f(cs, 3) << " (" << f(bs, 3) << ") | ";
   if (cs && bs && *cs - *bs > o.max_spill_rise + 1e-9) verdict = "FAIL: spill rose";
-  const auto ct = g.median_time_s, bt = b.median_time_s;
-  std::optional<double> ratio;
-  if (ct && bt && *bt > 0.0) {
-    ratio = *ct / *bt;
-    if (cal.normalised()) ratio = *ratio * (*cal.baseline_ns / *cal.current_ns);
-  }
-  row << (ratio ? f(ratio, 2) : std::string("-")) << " | ";
+  std::string basis;
+  const std::optional<double> ratio = time_ratio(g, b, cal, &basis);
+  row << (ratio ? f(ratio, 2) + " (" + basis + ")" : std::string("-")) << " | ";
   if (verdict == "ok" && ratio && *ratio > o.warn_time_ratio) verdict = "warn: slower";
   row << verdict << " |\n";
   *verdict_out = verdict;
@@ -167,7 +194,7 @@ int compare_results(const CompareOptions& o, std::ostream& out) {
   const fs::path current(o.current_dir), baseline(o.baseline_dir);
   Calibration cal;
   if (!o.calibration_file.empty()) {
-    cal.current_ns = calibration_ns(read_json(o.calibration_file), o.calibration_file);
+    read_calibration(o.calibration_file, &cal.current_ns, &cal.current_cpu_ns);
   }
   // Read first: an update never stores a summary that does not decode.
   const std::vector<GroupSummary> cur = read_summary_groups((current / "summary.json").string());
@@ -180,8 +207,8 @@ int compare_results(const CompareOptions& o, std::ostream& out) {
     return 1;
   }
   if (fs::is_regular_file(baseline / "calibration.json")) {
-    cal.baseline_ns = calibration_ns(read_json(baseline / "calibration.json"),
-                                     (baseline / "calibration.json").string());
+    read_calibration((baseline / "calibration.json").string(), &cal.baseline_ns,
+                     &cal.baseline_cpu_ns);
   }
   std::map<std::string, GroupSummary> base_groups;
   for (const GroupSummary& g : base) base_groups[group_key(g)] = g;

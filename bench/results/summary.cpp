@@ -41,7 +41,8 @@ double finite_or_zero(double v) { return std::isfinite(v) ? v : 0.0; }
 
 // Per (experiment, planner): rates over its runs, execution figures over its executed runs.
 GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
-  std::vector<double> times, setups, spill, tilt, cycle, fill, delivered, spilled, productivity;
+  std::vector<double> times, cpu_times, setups, spill, tilt, cycle, fill, delivered, spilled,
+      productivity;
   double solved = 0, valid = 0, exec_ok = 0;
   GroupSummary g;
   g.experiment = e.name;
@@ -58,6 +59,7 @@ GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
     if (!p.has_result[i]) ++g.crashed_or_timeout;
     if (get("solved BOOLEAN") > 0) {
       times.push_back(get("time REAL"));
+      if (run.count("cpu time REAL")) cpu_times.push_back(get("cpu time REAL"));
       setups.push_back(get("setup time REAL"));
     }
     if (!p.executions[i]) continue;
@@ -81,6 +83,8 @@ GroupSummary summarize(const OmplLogExperiment& e, const OmplLogPlanner& p) {
   g.path_valid_rate = valid / n;
   if (g.executed_runs) g.execution_success_rate = exec_ok / n;
   g.median_time_s = finite(median(times));
+  // Only when every solved run has it (a log written before it has none).
+  if (cpu_times.size() == times.size()) g.median_cpu_s = finite(median(cpu_times));
   g.median_setup_s = finite(median(setups));
   g.mean_spill_fraction = finite(mean(spill));
   g.mean_max_tilt_violation_deg = finite(mean(tilt));
@@ -172,6 +176,7 @@ json to_json(const GroupSummary& g) {
           {"executed_runs", g.executed_runs},
           {"crashed_or_timeout", g.crashed_or_timeout},
           {"median_time_s", optional_json(g.median_time_s)},
+          {"median_cpu_s", optional_json(g.median_cpu_s)},
           {"median_setup_s", optional_json(g.median_setup_s)},
           {"mean_spill_fraction", optional_json(g.mean_spill_fraction)},
           {"mean_max_tilt_violation_deg", optional_json(g.mean_max_tilt_violation_deg)},
@@ -210,6 +215,7 @@ GroupSummary group_summary_from_json(const json& j, const std::string& where) {
   g.path_valid_rate = number("path_valid_rate").value_or(0);
   g.execution_success_rate = number("execution_success_rate");
   g.median_time_s = number("median_time_s");
+  g.median_cpu_s = number("median_cpu_s");
   g.median_setup_s = number("median_setup_s");
   g.mean_spill_fraction = number("mean_spill_fraction");
   g.mean_max_tilt_violation_deg = number("mean_max_tilt_violation_deg");

@@ -25,6 +25,10 @@ struct GroupSummary {
   double solved_rate = 0.0, path_valid_rate = 0.0;
   std::optional<double> execution_success_rate, median_time_s, mean_spill_fraction,
       mean_max_tilt_violation_deg, median_cycle_time_s;
+  /// Median CPU time of the planning thread over the solved runs [s] (the "cpu time" run
+  /// property): unlike median_time_s it does not grow with the machine's load. Absent in
+  /// summaries written before it.
+  std::optional<double> median_cpu_s;
   /// Median of the planner's setup before the phases [s] (Planner::setup: learned skills, the
   /// world's obstacle field; not in median_time_s), over the solved runs.
   std::optional<double> median_setup_s;

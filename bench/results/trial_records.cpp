@@ -147,7 +147,7 @@ double property_or(const PhaseResult& ph, const std::string& key, double fallbac
 
 // The planned path summed over the phases (OMPL's per-run figures of a trial).
 void planning_properties(const TrialResult& r, RunProperties* p) {
-  double time = 0, length = 0, smooth = 0, band = 0, graph = 0, checks = 0, motions = 0;
+  double time = 0, cpu = 0, length = 0, smooth = 0, band = 0, graph = 0, checks = 0, motions = 0;
   double clearance = std::numeric_limits<double>::infinity();
   // OMPL's simplified_* figures of the whole trial, when every solved phase's planner
   // simplified: a phase without simplification contributes its raw path.
@@ -160,6 +160,7 @@ void planning_properties(const TrialResult& r, RunProperties* p) {
   for (const PhaseResult& ph : r.phases) {
     if (!ph.attempted) continue;
     time += ph.planning_time_s;
+    cpu += ph.planning_cpu_s;
     graph += static_cast<double>(ph.graph_states);
     checks += static_cast<double>(ph.collision_checks);
     motions += property_or(ph, "graph motions INTEGER", 0.0);
@@ -198,6 +199,8 @@ void planning_properties(const TrialResult& r, RunProperties* p) {
   }
   const bool solved = r.solved;
   p->set("time", "REAL", time);
+  // The planning thread's CPU time: the figure that does not grow with the machine's load.
+  p->set("cpu time", "REAL", cpu);
   p->set("setup time", "REAL", r.setup_time_s);
   p->set("solved", solved);
   p->set("graph states", "INTEGER", graph);

@@ -410,6 +410,7 @@ PhaseResult plan_phase(Planner& planner, const TaskSequencer& sequencer, size_t 
   record.message = result.message;
   record.seed = problem.seed;
   record.planning_time_s = result.stats.planning_time_s;
+  record.planning_cpu_s = result.stats.planning_cpu_s;
   record.collision_checks = result.stats.collision_checks;
   record.graph_states = result.stats.graph_states;
   record.iterations = result.stats.iterations;
@@ -484,6 +485,7 @@ Trajectory plan_phases(const Backhoe& robot, const Scene& scene, Planner& planne
     PhaseResult record =
         plan_phase(planner, sequencer, i, world.planning(), q, qd, limits, options.seed, &path);
     result->planning_time_s += record.planning_time_s;
+    result->planning_cpu_s += record.planning_cpu_s;
     if (!solved(record.status)) {
       first_failure = phase.spec.name + ": " + record.message;
     } else {
@@ -594,6 +596,7 @@ class InLoopTrial final : public ExecutionLoop {
     PhaseResult record = plan_phase(planner_, sequencer_, index, world_.planning(), q_, qd_,
                                     limits_, options_.seed, &path);
     result_->planning_time_s += record.planning_time_s;
+    result_->planning_cpu_s += record.planning_cpu_s;
     if (!solved(record.status)) {
       failed_ = true;
       const std::string failure = phases[index].spec.name + ": " + record.message;
@@ -729,6 +732,7 @@ class InLoopTrial final : public ExecutionLoop {
     ++mapping_.replans;
     mapping_.replan_time_s += record.planning_time_s;
     result_->planning_time_s += record.planning_time_s;
+    result_->planning_cpu_s += record.planning_cpu_s;
     record.start_q = result_->phases[current_].start_q;
     std::ostringstream why;
     why << "replanned from a stop at " << fixed(t_s + stop_s, 3) << " s (the path was invalid at "

@@ -133,6 +133,7 @@ json phase_to_json(const PhaseResult& p) {
   if (!p.attempted) return j;
   j["seed"] = p.seed;
   j["planning_time_s"] = p.planning_time_s;
+  j["planning_cpu_s"] = p.planning_cpu_s;
   j["collision_checks"] = p.collision_checks;
   j["graph_states"] = p.graph_states;
   j["iterations"] = p.iterations;
@@ -181,6 +182,7 @@ PhaseResult phase_from_json(const json& j, const std::string& where) {
   p.status = parse_status(status, r.where("status"));
   r.get("seed", &p.seed);
   r.get("planning_time_s", &p.planning_time_s);
+  if (r.has("planning_cpu_s")) r.get("planning_cpu_s", &p.planning_cpu_s);  // absent before
   r.get("collision_checks", &p.collision_checks);
   r.get("graph_states", &p.graph_states);
   r.get("iterations", &p.iterations);
@@ -648,6 +650,7 @@ json to_json(const TrialResult& t) {
       {"solved", t.solved},
       {"path_valid", t.path_valid},
       {"planning_time_s", t.planning_time_s},
+      {"planning_cpu_s", t.planning_cpu_s},
       {"setup_time_s", t.setup_time_s},
       {"cycle_time_s", t.cycle_time_s},
       {"phases", phases},
@@ -711,6 +714,7 @@ TrialResult trial_result_from_json(const json& j, const std::string& source) {
   r.get("solved", &t.solved);
   r.get("path_valid", &t.path_valid);
   r.get("planning_time_s", &t.planning_time_s);
+  if (r.has("planning_cpu_s")) r.get("planning_cpu_s", &t.planning_cpu_s);
   r.get("setup_time_s", &t.setup_time_s);
   r.get("cycle_time_s", &t.cycle_time_s);
   const json& phases = j["phases"];

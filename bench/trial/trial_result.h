@@ -72,6 +72,7 @@ struct PhaseResult {
   // Attempted:
   uint64_t seed = 0;
   double planning_time_s = 0.0;
+  double planning_cpu_s = 0.0;  ///< CPU time of the planning thread [s] (PlannerStats)
   uint64_t collision_checks = 0, graph_states = 0, iterations = 0;
   std::map<std::string, double> properties;  ///< the planner's, "name TYPE" (PlannerStats)
   // Planned (status is an exact solution):
@@ -247,6 +248,7 @@ struct TrialResult {
   bool solved = false;            ///< every phase planned (exact solution)
   bool path_valid = false;        ///< and the joined path passed the dense check
   double planning_time_s = 0.0;
+  double planning_cpu_s = 0.0;  ///< CPU time of the phases' planning [s], summed
   /// The planner's setup before the first phase [s] (Planner::setup: learned models, the
   /// world's obstacle field), not in any planning time.
   double setup_time_s = 0.0;

@@ -49,9 +49,11 @@ bool is_wall_clock_key(const std::string& key) {
   // "roadmap construction time REAL", "query time REAL".
   if (key.size() > 10 && key.compare(key.size() - 10, 10, " time REAL") == 0) return true;
   // summary.json: the median planning time of a group, and the experiment's start date.
-  return key == "planning_time_s" || key == "setup_time_s" || key == "time_s" ||
-         key == "wall_time_s" || key == "median_time_s" || key == "median_setup_s" ||
-         key == "started_at";
+  // The planning thread's CPU time (planning_cpu_s, median_cpu_s) is load-independent but not
+  // repeatable to the nanosecond.
+  return key == "planning_time_s" || key == "planning_cpu_s" || key == "setup_time_s" ||
+         key == "time_s" || key == "wall_time_s" || key == "median_time_s" ||
+         key == "median_cpu_s" || key == "median_setup_s" || key == "started_at";
 }
 
 // A column of results.db's runs table that holds a wall-clock figure or a resource measurement
@@ -63,8 +65,8 @@ bool is_wall_clock_key(const std::string& key) {
 // with is_wall_clock_key as in result.json). Everything else (cycle time, spill, ...) is
 // computed from the seed and must repeat. `phases` are the phase names ("dig", ...).
 bool is_wall_clock_column(const std::string& column, const std::set<std::string>& phases) {
-  if (column == "time" || column == "setup_time" || column == "wall_time" || column == "memory" ||
-      column == "perception_time" || column == "real_time_factor") {
+  if (column == "time" || column == "cpu_time" || column == "setup_time" || column == "wall_time" ||
+      column == "memory" || column == "perception_time" || column == "real_time_factor") {
     return true;
   }
   if (column == "simplification_time") return true;  // summed over the phases

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "bench/report/report.h"
+#include "bench/results/results_compare.h"
 #include "bench/results/results_writer.h"
 #include "bench/trial/trial_result.h"
 #include "core/io/atomic_write.h"
@@ -46,17 +47,24 @@ class ResultsSummary : public ::testing::Test {
            ("backhoe_results_summary_" + std::to_string(::getpid()) + "_" +
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
-    fs::create_directories(dir_ / "trials");
-    write_atomically(dir_ / "experiment.json",
+    use_folder(dir_);
+  }
+  // Later trials go to the experiment folder `root` (created, with its experiment.json).
+  void use_folder(const fs::path& root) {
+    root_ = root;
+    fs::create_directories(root_ / "trials");
+    write_atomically(root_ / "experiment.json",
                      json({{"name", "fixture"}, {"file", "fixture.yaml"}}).dump());
   }
   void TearDown() override { fs::remove_all(dir_); }
 
   // One finished trial of `planner` with seed `seed` whose execution moved `soil`.
+  // `planning_s`: the one phase's wall and CPU planning time (with `dig_properties` only).
   void add_trial(const std::string& planner, uint64_t seed, const Soil& soil,
-                 const std::map<std::string, double>& dig_properties = {}) {
+                 const std::map<std::string, double>& dig_properties = {},
+                 std::pair<double, double> planning_s = {0.0, 0.0}) {
     const std::string id = "site__exact__ideal-soil__" + planner + "__s" + std::to_string(seed);
-    const fs::path d = dir_ / "trials" / id;
+    const fs::path d = root_ / "trials" / id;
     fs::create_directories(d);
     write_atomically(d / "trial.json", json({{"index", index_++},
                                              {"id", id},
@@ -81,6 +89,8 @@ class ResultsSummary : public ::testing::Test {
       dig.attempted = true;
       dig.status = PlannerStatus::kExactSolution;
       dig.properties = dig_properties;
+      dig.planning_time_s = planning_s.first;
+      dig.planning_cpu_s = planning_s.second;
       r.phases.push_back(dig);
     }
     TrialExecution e;
@@ -96,7 +106,7 @@ class ResultsSummary : public ::testing::Test {
     write_trial_result(d.string(), r);
   }
 
-  fs::path dir_;
+  fs::path dir_, root_;
   size_t index_ = 0;
 };
 
@@ -163,6 +173,40 @@ TEST_F(ResultsSummary, APlannerPropertyBecomesAPhaseColumnWithNoOtherChange) {
   sqlite3_close(db);
   const std::string log = read_text(dir_ / "logs" / "site_exact_ideal-soil.log");
   EXPECT_THAT(log, HasSubstr("\ndig bucket passes INTEGER\n"));
+}
+
+// The CI compare judges planning time on the planning thread's CPU time: a run on a loaded
+// machine (the wall clock 3x, the CPU time as in the baseline) is ok, a planner that really got
+// slower (its CPU time 3x) warns; against a baseline without CPU times it reads the wall clock.
+TEST_F(ResultsSummary, TheCiCompareJudgesPlanningTimeOnCpuTimeWhereBothSidesHaveIt) {
+  const Soil soil{false, 0.0, 0.45, 0.0, 0.0, 18.0};
+  const std::map<std::string, double> none = {{"bucket passes INTEGER", 1.0}};
+  const auto experiment = [&](const std::string& name, std::pair<double, double> planning_s) {
+    use_folder(dir_ / name);
+    for (uint64_t seed = 1; seed <= 3; ++seed) add_trial("rrt", seed, soil, none, planning_s);
+    write_results(root_.string());
+    return root_.string();
+  };
+  const std::string base = experiment("base", {0.10, 0.10});
+  const std::string loaded = experiment("loaded", {0.30, 0.10});
+  const std::string slower = experiment("slower", {0.30, 0.30});
+  const auto compare = [&](const std::string& current, const std::string& baseline) {
+    CompareOptions o;
+    o.current_dir = current;
+    o.baseline_dir = baseline;
+    std::ostringstream out;
+    const int rc = compare_results(o, out);
+    EXPECT_EQ(rc, 0) << out.str();  // a time ratio only warns
+    return out.str();
+  };
+  EXPECT_THAT(compare(loaded, base), HasSubstr("| 1.00 (cpu) | ok |"));
+  EXPECT_THAT(compare(slower, base), HasSubstr("| 3.00 (cpu) | warn: slower |"));
+  // A baseline stored before the CPU times: the wall clock, as before.
+  const fs::path summary = fs::path(base) / "summary.json";
+  json old = json::parse(read_text(summary));
+  for (json& g : old["groups"]) g.erase("median_cpu_s");
+  write_atomically(summary, old.dump());
+  EXPECT_THAT(compare(loaded, base), HasSubstr("| 3.00 (wall) | warn: slower |"));
 }
 
 // A summary.json written before the soil figures existed still reads; they read as absent.

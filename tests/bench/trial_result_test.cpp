@@ -35,6 +35,7 @@ PhaseResult planned_phase(const std::string& name, const std::string& kind, doub
   p.status = PlannerStatus::kExactSolution;
   p.seed = 123456789012345ull;
   p.planning_time_s = 0.125;
+  p.planning_cpu_s = 0.0625;
   p.collision_checks = 4242;
   p.graph_states = 17;
   p.iterations = 99;
@@ -97,6 +98,7 @@ TrialResult full_result() {
   r.solved = true;
   r.path_valid = false;
   r.planning_time_s = 0.25;
+  r.planning_cpu_s = 0.1875;
   r.cycle_time_s = 12.5;
   r.phases.push_back(planned_phase("dig", "dig", 4.0));
   PhaseResult carry = planned_phase("carry", "carry", 8.5);
