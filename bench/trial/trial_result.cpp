@@ -448,6 +448,9 @@ void execution_findings(const TrialExecution& ex, double spill_threshold,
                " contacts, first at t = " + fixed(c.t_s, 2) + " s (" + c.robot_link +
                (c.other.empty() ? std::string() : " / " + c.other) + ")";
   }
+  if (ex.failure == TrialFailure::kNotDelivered && std::isfinite(ex.delivered_fraction)) {
+    finding += ", " + fixed(100.0 * ex.delivered_fraction, 1) + " % of the load delivered";
+  }
   findings->push_back(finding);
 }
 
@@ -471,6 +474,8 @@ const char* to_string(TrialFailure failure) {
       return "tracking";
     case TrialFailure::kEmptyBucket:
       return "empty bucket";
+    case TrialFailure::kNotDelivered:
+      return "not delivered";
   }
   return "unknown";
 }
@@ -478,7 +483,7 @@ const char* to_string(TrialFailure failure) {
 const std::vector<std::string>& trial_failure_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> v;
-    for (int i = 0; i <= static_cast<int>(TrialFailure::kEmptyBucket); ++i) {
+    for (int i = 0; i <= static_cast<int>(TrialFailure::kNotDelivered); ++i) {
       v.emplace_back(to_string(static_cast<TrialFailure>(i)));
     }
     return v;
@@ -489,7 +494,7 @@ const std::vector<std::string>& trial_failure_names() {
 std::optional<TrialFailure> parse_trial_failure(const std::string& text) {
   std::string spaced = text;
   std::replace(spaced.begin(), spaced.end(), '_', ' ');
-  for (int i = 0; i <= static_cast<int>(TrialFailure::kEmptyBucket); ++i) {
+  for (int i = 0; i <= static_cast<int>(TrialFailure::kNotDelivered); ++i) {
     if (spaced == to_string(static_cast<TrialFailure>(i))) return static_cast<TrialFailure>(i);
   }
   return std::nullopt;

@@ -38,8 +38,10 @@ enum class TrialFailure {
   kSpill,
   kTracking,
   kEmptyBucket,
+  kNotDelivered,  ///< a dump phase's target got too little of the load (FailureThresholds)
 };
-/// "none", "no plan", "timeout", "collision", "tilt", "spill", "tracking", "empty bucket".
+/// "none", "no plan", "timeout", "collision", "tilt", "spill", "tracking", "empty bucket",
+/// "not delivered".
 const char* to_string(TrialFailure failure);
 /// Every value's text, in enum order.
 const std::vector<std::string>& trial_failure_names();

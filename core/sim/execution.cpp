@@ -127,6 +127,7 @@ class ExecutionRun {
       if (p.kind == PhaseKind::kDump) {
         if (!target_set) world_.set_delivery_target(p.deliver_to);  // the first dump's
         target_set = true;
+        first_dump_ = first_dump_ ? first_dump_ : &p;
       }
     }
     update_dump_start();
@@ -550,6 +551,8 @@ class ExecutionRun {
       report_.failure = FailureMode::kTilt;
     } else if (report_.spill_fraction > f.spill_fraction) {
       report_.failure = FailureMode::kSpill;
+    } else if (dump_executed() && !(report_.delivered_fraction >= f.min_delivered_fraction)) {
+      report_.failure = FailureMode::kNotDelivered;
     } else if (report_.tracking_max_rad > f.tracking_max_rad) {
       report_.failure = FailureMode::kTracking;
     }
@@ -586,6 +589,10 @@ class ExecutionRun {
   FclSceneWorld exact_;
   JointController controller_;
   const ExecutionPhase* first_loaded_ = nullptr;
+  const ExecutionPhase* first_dump_ = nullptr;  ///< the dump that sets the delivery target
+  /// The first dump phase was reached in the reference (an in-loop run that stopped before
+  /// planning it never was: its times stay infinite).
+  bool dump_executed() const { return first_dump_ && std::isfinite(first_dump_->t_start_s); }
   double dump_start_ = std::numeric_limits<double>::infinity();
 
   ExecutionResult result_;

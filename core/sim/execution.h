@@ -124,6 +124,12 @@ struct FailureThresholds {
   /// Below this fill factor (bulk soil in the bucket over its struck volume) a bucket that should
   /// hold soil counts as empty.
   double empty_fill_factor = 0.05;
+  /// A run that executes a dump phase and delivers less than this fraction of its load to the
+  /// dump's target (the truck's bed or the spoil heap, delivery_target) failed its task
+  /// ("not delivered"): at most spill_fraction may leave the bucket on the way, and at most the
+  /// rest of 20 % may miss the target at the dump. Without it a dump that poured the whole load
+  /// beside the target scored as a success.
+  double min_delivered_fraction = 0.8;
 };
 
 struct SimSettings {
@@ -177,8 +183,9 @@ struct SimContact {
 
 /// kEmptyBucket: the bucket should have held soil and held (nearly) none: a filled run whose
 /// fill rolled off while settling, or a dig run that scooped less than
-/// FailureThresholds::empty_fill_factor.
-enum class FailureMode { kNone, kCollision, kTilt, kSpill, kTracking, kEmptyBucket };
+/// FailureThresholds::empty_fill_factor. kNotDelivered: a run with a dump phase whose target got
+/// less than FailureThresholds::min_delivered_fraction of the load.
+enum class FailureMode { kNone, kCollision, kTilt, kSpill, kTracking, kEmptyBucket, kNotDelivered };
 const char* to_string(FailureMode mode);
 
 /// What happened when a trajectory was executed. Fractions are of all soil particles.

@@ -40,6 +40,8 @@ const char* to_string(FailureMode mode) {
       return "tracking";
     case FailureMode::kEmptyBucket:
       return "empty bucket";
+    case FailureMode::kNotDelivered:
+      return "not delivered";
   }
   return "unknown";
 }

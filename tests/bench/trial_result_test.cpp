@@ -351,8 +351,9 @@ TEST(TrialVerdict, ModesInTaxonomyOrderAndTheDatabaseMode) {
 }
 
 TEST(TrialFailureNames, OneTaxonomyWithCoreSimsSpellings) {
-  EXPECT_THAT(trial_failure_names(), ElementsAre("none", "no plan", "timeout", "collision", "tilt",
-                                                 "spill", "tracking", "empty bucket"));
+  EXPECT_THAT(trial_failure_names(),
+              ElementsAre("none", "no plan", "timeout", "collision", "tilt", "spill", "tracking",
+                          "empty bucket", "not delivered"));
   EXPECT_EQ(parse_trial_failure("no_plan"), TrialFailure::kNoPlan);
   EXPECT_EQ(parse_trial_failure("empty_bucket"), TrialFailure::kEmptyBucket);
   EXPECT_EQ(parse_trial_failure("tracking"), TrialFailure::kTracking);

@@ -422,6 +422,12 @@ TEST(DigRun, TheTrenchCycleDeliversWhatLandsOnTheSpoilPileItDumpsOn) {
   const double scooped = a.fill_factor * bucket_struck_volume(robot);
   EXPECT_NEAR(a.delivered_volume_m3, a.delivered_fraction * scooped, 0.02 * scooped);
   EXPECT_NEAR(static_cast<double>(delivered) / (delivered + spilled), a.delivered_fraction, 0.02);
+  // So little reached the heap that the run failed its task, though nothing spilled on the way
+  // (before "not delivered" this scored as a success).
+  ASSERT_LT(a.delivered_fraction, settings.failure.min_delivered_fraction);
+  EXPECT_LE(a.spill_fraction, settings.failure.spill_fraction);
+  EXPECT_EQ(a.failure, FailureMode::kNotDelivered);
+  EXPECT_STREQ(to_string(a.failure), "not delivered");
   EXPECT_NEAR(
       a.in_bucket_volume_m3 + a.spilled_volume_m3 + a.delivered_volume_m3 + a.left_volume_m3,
       a.cut_volume_m3, 0.02 * a.cut_volume_m3);
