@@ -66,6 +66,11 @@ class RunCommand final : public Command {
                     "trench poses) or perceived (found by segmenting the perceived map; needs "
                     "--map-source perceived; the scene's poses then only score, and result.json "
                     "records each perceived anchor's error)");
+    run->add_option("--unknown", unknown_text_,
+                    "Perceived maps: the cells no sensor saw are free (default, as before), "
+                    "occupied (in the arm's reach, but the arm's own volume over the scan), or "
+                    "near-arm (occupied only in the task's swing sector); needs --map-source "
+                    "perceived; result.json records perception.unknown");
     run->add_option("--perturbation", perturbation_text_,
                     "Scene variation as JSON, e.g. "
                     "'{\"truck\":{\"distribution\":\"gaussian\",\"xy_m\":0.2,\"yaw_deg\":3}}'");
@@ -104,6 +109,7 @@ class RunCommand final : public Command {
     options_.backend = parse_backend_flag(backend_text_);
     options_.map_source = parse_map_source_flag(map_source_text_, options_.backend);
     options_.goals = parse_goals_flag(goals_text_);
+    options_.unknown = parse_unknown_flag(unknown_text_);
     const TrialSummary summary = run_trial(options_);
     std::cout << summary.text;
     return 0;
@@ -116,6 +122,7 @@ class RunCommand final : public Command {
   std::string backend_text_ = "exact";
   std::string map_source_text_ = "oracle";
   std::string goals_text_ = "scene";
+  std::string unknown_text_ = "free";
 };
 
 }  // namespace

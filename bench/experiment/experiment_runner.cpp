@@ -80,6 +80,9 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
     if (t.collision.goals == GoalSource::kPerceived) {
       args.insert(args.end(), {"--goals", to_text(t.collision.goals)});
     }
+    if (t.collision.unknown != UnknownPolicy::kFree) {
+      args.insert(args.end(), {"--unknown", to_text(t.collision.unknown)});
+    }
     if (t.collision.in_loop_hz > 0.0) {
       args.insert(args.end(), {"--in-loop-hz", number_text(t.collision.in_loop_hz)});
       if (t.collision.monitor) args.push_back("--monitor");
@@ -316,6 +319,7 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
     j["in_loop_hz"] = t.collision.in_loop_hz;
     j["monitor"] = t.collision.monitor;
   }
+  if (t.collision.unknown != UnknownPolicy::kFree) j["unknown"] = to_text(t.collision.unknown);
   write_json_atomically(dir / "trial.json", j);
 }
 

@@ -112,8 +112,10 @@ std::string CollisionSetting::label() const {
       in_loop_hz > 0.0 ? "-loop" + number_text(in_loop_hz) + "hz" + (monitor ? "-monitor" : "")
                        : "";
   const std::string goal = goals == GoalSource::kPerceived ? "-goals-perceived" : "";
+  const std::string unknown_space =
+      unknown != UnknownPolicy::kFree ? "-unknown-" + to_text(unknown) : "";
   return to_text(backend) + "-" + to_text(map_source) + "-" + number_text(map_resolution_m) + scan +
-         loop + goal;
+         loop + goal + unknown_space;
 }
 
 double ExperimentSpec::resolved_wall_s() const {
@@ -241,13 +243,27 @@ void read_in_loop(const std::string& path, const YAML::Node& n, CollisionSetting
   if (n["monitor"]) setting->monitor = as<bool>(path, n["monitor"], "monitor", "true or false");
 }
 
+// A collision setting's `unknown: free | occupied | near-arm`: only for a perceived map.
+void read_unknown(const std::string& path, const YAML::Node& n, CollisionSetting* setting) {
+  const std::string text = as<std::string>(path, n, "unknown", "text");
+  const std::optional<UnknownPolicy> policy = unknown_policy_from_text(text);
+  if (!policy) fail(path, n, "unknown '" + text + "': expected free, occupied or near-arm");
+  if (*policy != UnknownPolicy::kFree && setting->map_source != MapSource::kPerceived) {
+    fail(path, n,
+         "unknown: " + text +
+             ": unknown space is the cells the sensors did not see (an oracle map has none); "
+             "expected map: perceived (with backend octree or fast)");
+  }
+  setting->unknown = *policy;
+}
+
 void read_collision(const std::string& path, const YAML::Node& root, ExperimentSpec* out) {
   ExperimentSpec& spec = *out;
   if (root["collision"]) {
     const YAML::Node c = root["collision"];
     if (!c.IsSequence() || c.size() == 0) fail(path, c, "collision: expected a list");
     for (const auto& e : c) {
-      check_keys(path, e, {"backend", "map", "resolution", "scan", "in_loop", "goals"},
+      check_keys(path, e, {"backend", "map", "resolution", "scan", "in_loop", "goals", "unknown"},
                  "collision");
       CollisionSetting setting;
       const std::string backend =
@@ -295,6 +311,7 @@ void read_collision(const std::string& path, const YAML::Node& root, ExperimentS
                "(with backend octree or fast)");
         }
       }
+      if (e["unknown"]) read_unknown(path, e["unknown"], &setting);
       if (!uses_map(setting.backend)) setting = CollisionSetting{};  // map settings unused
       for (const CollisionSetting& other : spec.collision) {
         if (other.label() == setting.label()) {
@@ -594,6 +611,7 @@ json experiment_identity(const ExperimentSpec& spec) {
     }
     // Named only where perceived (older experiments keep their identity).
     if (c.goals == GoalSource::kPerceived) collision.back()["goals"] = to_text(c.goals);
+    if (c.unknown != UnknownPolicy::kFree) collision.back()["unknown"] = to_text(c.unknown);
   }
   // Consecutive seeds (the {first, count} form) stay two numbers however many there are.
   json seeds;

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/trial/collision_choice.h"
+#include "core/perception/unknown_policy.h"
 #include "core/scene/perturbation.h"
 
 namespace backhoe {
@@ -50,9 +51,12 @@ struct CollisionSetting {
   /// `goals: perceived` (`run --goals perceived`, a perceived map only): the phase goals from
   /// the semantics of the perceived map; kScene (the key absent): the scene file's anchors.
   GoalSource goals = GoalSource::kScene;
+  /// `unknown: occupied | near-arm` (`run --unknown`, a perceived map only): what the planners'
+  /// map makes of the cells no sensor saw; kFree (the key absent or free): free, as before.
+  UnknownPolicy unknown = UnknownPolicy::kFree;
   /// "exact", "octree-perceived-0.1", "octree-perceived-0.1-scan180x12",
-  /// "octree-perceived-0.1-scan180x12-loop2hz", "...-loop2hz-monitor", "...-goals-perceived":
-  /// used in trial ids and OMPL experiment names.
+  /// "octree-perceived-0.1-scan180x12-loop2hz", "...-loop2hz-monitor", "...-goals-perceived",
+  /// "...-unknown-occupied": used in trial ids and OMPL experiment names.
   std::string label() const;
 };
 

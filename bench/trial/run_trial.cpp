@@ -28,6 +28,7 @@
 #include "core/perception/semantics.h"
 #include "core/perception/sensors.h"
 #include "core/perception/trial_perception.h"
+#include "core/perception/unknown_space.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
 #include "core/scene/scene_mesh.h"
@@ -170,6 +171,12 @@ void validate_options(const RunOptions& options) {
         "--monitor without --in-loop-hz: the executing phase is checked on the map the in-loop "
         "frames update");
   }
+  if (options.unknown != UnknownPolicy::kFree && options.map_source != MapSource::kPerceived) {
+    throw std::invalid_argument("--unknown " + to_text(options.unknown) +
+                                " without --map-source perceived: unknown space is the cells the "
+                                "sensors did not see (an oracle map has none); add --map-source "
+                                "perceived (with --backend octree or fast)");
+  }
   if (options.in_loop_hz > 0.0 && !options.execute) {
     throw std::invalid_argument(
         "--in-loop-hz with --no-execute: the in-loop frames are taken from the executed arm");
@@ -200,6 +207,14 @@ GoalSource parse_goals_flag(const std::string& text) {
   const std::optional<GoalSource> goals = goal_source_from_text(text);
   if (!goals) throw std::invalid_argument("--goals '" + text + "': expected scene or perceived");
   return *goals;
+}
+
+UnknownPolicy parse_unknown_flag(const std::string& text) {
+  const std::optional<UnknownPolicy> policy = unknown_policy_from_text(text);
+  if (!policy) {
+    throw std::invalid_argument("--unknown '" + text + "': expected free, occupied or near-arm");
+  }
+  return *policy;
 }
 
 void check_map_cells(const Scene& scene, double resolution_m, bool force, const std::string& flag) {
@@ -251,6 +266,8 @@ struct PlanningWorld {
     TrialPerception rig;
     MapFusion fusion;
     std::vector<Eigen::AlignedBox3d> dig_zones_W;  ///< where the bucket may touch its soil
+    /// What the unknown-space policy adds (its arm states grow with the in-loop frames).
+    UnknownSpaceSpec unknown;
   };
   std::unique_ptr<Mapping> mapping;
   std::optional<SceneSemantics> semantics;  ///< of the perceived map, for perceived goals
@@ -279,15 +296,86 @@ std::vector<Eigen::AlignedBox3d> perceived_dig_zones_W(const Backhoe& robot,
   return zones;
 }
 
-// The planners' voxel map of a fused perceived map: its occupied cells, those of the soil the
-// bucket may touch (near the surveyed surface, in the task's dig zones) labelled terrain.
-VoxelMap voxel_map_of(const MapFusion& fusion, const Scene& scene, double resolution_m,
-                      const std::vector<Eigen::AlignedBox3d>& dig_zones_W) {
-  const octomap::OcTree& tree = fusion.map().octree();
-  const VoxelMap occupied = voxel_map_from_octree(tree);
-  return voxel_map_from_octree(
-      tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
-                                        resolution_m, dig_zones_W));
+// The planners' voxel map of a fused perceived map: its occupied cells and the unknown cells
+// its policy makes obstacles, those of the soil the bucket may touch (near the surveyed surface,
+// in the task's dig zones) labelled terrain. `record`, when given, gets what the policy added.
+VoxelMap voxel_map_of(const Backhoe& robot, const Scene& scene,
+                      const PlanningWorld::Mapping& mapping, double resolution_m,
+                      UnknownSpaceResult* record = nullptr) {
+  const octomap::OcTree& tree = mapping.fusion.map().octree();
+  if (mapping.unknown.policy == UnknownPolicy::kFree) {
+    const VoxelMap occupied = voxel_map_from_octree(tree);
+    return voxel_map_from_octree(
+        tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
+                                          resolution_m, mapping.dig_zones_W));
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  UnknownSpaceFill fill =
+      unknown_space_voxels(tree, scene.terrain, robot, scene.robot.X_WB, mapping.unknown);
+  VoxelMap map = voxel_map_from_octree(tree);
+  map.occupied.insert(map.occupied.end(), fill.voxels.begin(), fill.voxels.end());
+  sort_unique(&map.occupied);
+  map.terrain = terrain_voxels_near_surface(map.occupied, map.resolution_m, scene.terrain,
+                                            resolution_m, mapping.dig_zones_W);
+  map.unknown = std::move(fill.voxels);
+  if (record != nullptr) {
+    const std::vector<VoxelKey> soil = terrain_voxels_near_surface(
+        map.unknown, map.resolution_m, scene.terrain, resolution_m, mapping.dig_zones_W);
+    record->policy = to_text(mapping.unknown.policy);
+    record->added_voxels = map.unknown.size();
+    record->terrain_voxels = soil.size();
+    record->volume_voxels = fill.volume_cells;
+    record->unknown_voxels = fill.unknown_cells;
+    record->arm_free_voxels = fill.arm_free_cells;
+    record->outside_band_voxels = fill.outside_band_cells;
+    record->volume_radius_m = mapping.unknown.volume.radius_m;
+    record->volume_top_m = mapping.unknown.volume.top_z_m;
+    if (mapping.unknown.sector) {
+      record->sector_from_deg = mapping.unknown.sector->from_rad * 180.0 / M_PI;
+      record->sector_to_deg = mapping.unknown.sector->to_rad * 180.0 / M_PI;
+      record->band_m = mapping.unknown.sector->band_m;
+    }
+    record->time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return map;
+}
+
+// near-arm's band: the sector of the task's way-points (the start tip, then every phase's via
+// points and goal), widened by the arm's half-width and `spec`'s padding.
+TaskSector sector_of_task(const Backhoe& robot, const Scene& scene, const TaskSequencer& sequencer,
+                          const UnknownSpaceSpec& spec) {
+  const Eigen::Isometry3d& X_WB = scene.robot.X_WB;
+  std::vector<Eigen::Vector3d> points{X_WB * robot.tip_pose(scene.robot.initial_q).translation()};
+  for (const PhasePlan& phase : sequencer.phases()) {
+    for (const TaskPose& via : phase.via_B) points.push_back(X_WB * via.p);
+    points.push_back(X_WB * phase.goal_B.p);
+  }
+  return task_sector(robot, X_WB, points, spec.arm_padding_m);
+}
+
+// The unknown-space policy of a trial: the arm's reach cylinder (grown by a voxel: a shape
+// corner inside a voxel makes it part of the volume), the arm's states over the scan (the swing
+// sampled so no point of the arm moves more than a voxel) padded as the self filter pads it,
+// and for near-arm the task's sector.
+UnknownSpaceSpec unknown_space_spec(const Backhoe& robot, const Scene& scene,
+                                    const TaskSequencer& sequencer, const RunOptions& options,
+                                    const PerceptionSettings& settings) {
+  UnknownSpaceSpec spec;
+  spec.policy = options.unknown;
+  if (spec.policy == UnknownPolicy::kFree) return spec;
+  const Eigen::Isometry3d& X_WB = scene.robot.X_WB;
+  const double res = options.map_resolution_m;
+  spec.volume = reach_cylinder(robot, X_WB, res);
+  spec.arm_padding_m = settings.self_padding_m;
+  const Eigen::Vector4d& q0 = scene.robot.initial_q;
+  const double sweep = options.scan_sweep_deg * M_PI / 180.0;
+  spec.arm_free_q = sweep > 0.0 ? swept_swing_states(swing_sweep_waypoints(robot, q0, sweep),
+                                                     spec.volume.radius_m, res)
+                                : std::vector<Eigen::Vector4d>{q0};
+  if (spec.policy == UnknownPolicy::kNearArm) {
+    spec.sector = sector_of_task(robot, scene, sequencer, spec);
+  }
+  return spec;
 }
 
 // The world the map backends plan on, over `map`.
@@ -333,12 +421,23 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
     world->semantics_time_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_sem).count();
   }
-  VoxelMap map = voxel_map_of(fusion, scene, options.map_resolution_m, mapping->dig_zones_W);
+  UnknownSpaceResult unknown;
+  VoxelMap map = voxel_map_of(robot, scene, *mapping, options.map_resolution_m, &unknown);
+  if (options.unknown != UnknownPolicy::kFree) {
+    perception->unknown = unknown;
+    spdlog::info(
+        "unknown space {}: {} of {} cells of the reach cylinder (r {:.2f} m, top {:.2f} m) "
+        "unknown, {} kept free as the arm's, {} outside the band; {} made obstacles ({} soil) "
+        "in {:.3f} s",
+        unknown.policy, unknown.unknown_voxels, unknown.volume_voxels, unknown.volume_radius_m,
+        unknown.volume_top_m, unknown.arm_free_voxels, unknown.outside_band_voxels,
+        unknown.added_voxels, unknown.terrain_voxels, unknown.time_s);
+  }
   perception->time_s = fusion.perception_s();
   perception->map_iou = accuracy.all.iou();
   perception->precision = accuracy.all.precision();
   perception->recall = accuracy.all.recall();
-  perception->occupied_voxels = map.occupied.size();
+  perception->occupied_voxels = map.occupied.size() - map.unknown.size();  // the sensors' own
   perception->robot_leak_voxels = accuracy.robot_leak_voxels;
   perception->warnings = fusion.warnings();
   spdlog::info("perceived map: {} frames ({:.1f} s of sweep), {} voxels in {:.3f} s, IoU {:.3f}",
@@ -370,6 +469,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
       world->mapping = std::make_unique<PlanningWorld::Mapping>(scene, robot, settings);
       world->perception.emplace();
       world->mapping->dig_zones_W = perceived_dig_zones_W(robot, sequencer);
+      world->mapping->unknown = unknown_space_spec(robot, scene, sequencer, options, settings);
       map = perceived_map(robot, scene, options, out_dir, goal_prior, world.get());
     } else {
       map = oracle_voxel_map(scene, options.map_resolution_m);
@@ -561,6 +661,8 @@ class InLoopTrial final : public ExecutionLoop {
     fusion.add_frame(
         q, derive_seed(options_.seed, "perception.loop." + std::to_string(mapping_.frames)));
     clear_arm(q);
+    // The arm is where it is: its volume is no unknown obstacle either.
+    if (options_.unknown != UnknownPolicy::kFree) world_.mapping->unknown.arm_free_q.push_back(q);
     mapping_.time_s += fusion.perception_s() - perception_before;
     mapping_.sensor_sim_s += fusion.simulation_s() - sim_before;
     ++mapping_.frames;
@@ -763,9 +865,9 @@ class InLoopTrial final : public ExecutionLoop {
   // The planning world rebuilt from the fused octree as it stands.
   void update_map() {
     const auto t0 = std::chrono::steady_clock::now();
-    world_.map = map_world(robot_, scene_, options_,
-                           voxel_map_of(world_.mapping->fusion, scene_, options_.map_resolution_m,
-                                        world_.mapping->dig_zones_W));
+    world_.map =
+        map_world(robot_, scene_, options_,
+                  voxel_map_of(robot_, scene_, *world_.mapping, options_.map_resolution_m));
     mapping_.map_update_s +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
@@ -1008,9 +1110,15 @@ TrialSummary run_trial(const RunOptions& options) {
       perceived_sequencer.emplace(scene, robot, options.task, &points);
       // The soil the bucket may touch is where the perceived goals send it to dig.
       world->mapping->dig_zones_W = perceived_dig_zones_W(robot, *perceived_sequencer);
+      UnknownSpaceSpec& unknown = world->mapping->unknown;
+      if (unknown.sector) {
+        unknown.sector = sector_of_task(robot, scene, *perceived_sequencer, unknown);
+      }
       world->map = map_world(robot, scene, options,
-                             voxel_map_of(world->mapping->fusion, scene, options.map_resolution_m,
-                                          world->mapping->dig_zones_W));
+                             voxel_map_of(robot, scene, *world->mapping, options.map_resolution_m,
+                                          result.perception && result.perception->unknown
+                                              ? &*result.perception->unknown
+                                              : nullptr));
     } else {
       spdlog::warn("goals: {}", result.perceived_goals->failure);
     }

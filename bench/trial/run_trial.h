@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "bench/trial/collision_choice.h"
+#include "core/perception/unknown_policy.h"
 #include "core/scene/perturbation.h"
 
 namespace backhoe {
@@ -36,6 +37,9 @@ CollisionBackend parse_backend_flag(const std::string& text);
 MapSource parse_map_source_flag(const std::string& text, CollisionBackend backend);
 /// `--goals`: scene or perceived; throws std::invalid_argument naming the flag otherwise.
 GoalSource parse_goals_flag(const std::string& text);
+/// `--unknown`: free, occupied or near-arm; throws std::invalid_argument naming the flag
+/// otherwise.
+UnknownPolicy parse_unknown_flag(const std::string& text);
 
 struct RunOptions {
   std::string scene_file;
@@ -102,6 +106,11 @@ struct RunOptions {
   /// score. result.json records every perceived anchor with its error ("goals"); a trial whose
   /// task needs an object that was not found fails with that reason, nothing planned.
   GoalSource goals = GoalSource::kScene;
+  /// Perceived maps: what the planners' map makes of the cells no sensor saw
+  /// (core/perception/unknown_space.h): free (as before), occupied in the arm's reach cylinder,
+  /// or occupied only in the task's swing sector (near-arm); the arm's own volume over the scan
+  /// stays free, the dig zones' soil diggable. result.json records perception.unknown.
+  UnknownPolicy unknown = UnknownPolicy::kFree;
   /// MotionBenchMaker-style scene variation drawn from the trial seed before anything else;
   /// the sampled offsets are recorded in result.json ("perturbation").
   PerturbationSpec perturbation;

@@ -236,6 +236,23 @@ void perception_fields(P& p, Visit&& visit) {
   visit("warnings", p.warnings);
 }
 
+template <typename U, typename Visit>
+void unknown_space_fields(U& u, Visit&& visit) {
+  visit("policy", u.policy);
+  visit("added_voxels", u.added_voxels);
+  visit("terrain_voxels", u.terrain_voxels);
+  visit("volume_voxels", u.volume_voxels);
+  visit("unknown_voxels", u.unknown_voxels);
+  visit("arm_free_voxels", u.arm_free_voxels);
+  visit("outside_band_voxels", u.outside_band_voxels);
+  visit("volume_radius_m", u.volume_radius_m);
+  visit("volume_top_m", u.volume_top_m);
+  visit("sector_from_deg", u.sector_from_deg);
+  visit("sector_to_deg", u.sector_to_deg);
+  visit("band_m", u.band_m);
+  visit("time_s", u.time_s);
+}
+
 template <typename M, typename Visit>
 void map_state_fields(M& m, Visit&& visit) {
   visit("phase", m.phase);
@@ -287,6 +304,11 @@ json perception_to_json(const PerceptionResult& p) {
     l["end"] = map_state_to_json(p.in_loop->end);
     j["in_loop"] = l;
   }
+  if (p.unknown) {  // only with a policy other than free
+    json u = json::object();
+    unknown_space_fields(*p.unknown, Writer(&u));
+    j["unknown"] = u;
+  }
   return j;
 }
 
@@ -308,6 +330,12 @@ PerceptionResult perception_from_json(const json& j, const std::string& where) {
     }
     if (l.has("end")) m.end = map_state_from_json(l.at("end"), l.where("end"));
     p.in_loop = m;
+  }
+  if (r.has("unknown")) {
+    const Reader u(r.at("unknown"), r.where("unknown"));
+    UnknownSpaceResult unknown;
+    unknown_space_fields(unknown, [&u](const char* key, auto& field) { u.get(key, &field); });
+    p.unknown = unknown;
   }
   return p;
 }

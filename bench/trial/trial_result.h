@@ -11,6 +11,8 @@
 /// Format versions: 1 is result.json as written before the typed model (no "format_version"
 /// key, no "verdict"); 2 adds "format_version", "verdict" and the execution's volume fields;
 /// 3 adds "goals" (where the phase goals came from, and the perceived anchors with their errors).
+/// Optional blocks inside a version (perception.in_loop, perception.unknown) are written only
+/// where they apply and read as absent otherwise, so they keep the version.
 /// from_json reads all three; a version 1 file gets its verdict computed from its contents.
 #include <Eigen/Core>
 #include <cstdint>
@@ -126,6 +128,23 @@ struct InLoopMapping {
 };
 
 /// The perceived map the planners planned on (map source "perceived").
+/// A perceived map's unknown-space policy other than free (`run --unknown`): what it made of the
+/// cells no sensor saw in the map the first phase is planned on (core/perception/unknown_space.h).
+struct UnknownSpaceResult {
+  std::string policy;            ///< "occupied" or "near-arm"
+  uint64_t added_voxels = 0;     ///< unknown cells made obstacles
+  uint64_t terrain_voxels = 0;   ///< of those, labelled terrain (the dig zones' soil)
+  uint64_t volume_voxels = 0;    ///< cells of the mapped volume (reach cylinder) above the ground
+  uint64_t unknown_voxels = 0;   ///< of those, unknown in the map
+  uint64_t arm_free_voxels = 0;  ///< of those, kept free as the arm's own volume over the scan
+  uint64_t outside_band_voxels = 0;  ///< near-arm: of those, left free outside the band
+  double volume_radius_m = 0.0;      ///< the reach cylinder's radius about the swing axis [m]
+  double volume_top_m = 0.0;         ///< and its top [m]
+  /// near-arm: the task's swing sector (directions about the swing axis in W) and its band.
+  double sector_from_deg = 0.0, sector_to_deg = 0.0, band_m = 0.0;
+  double time_s = 0.0;  ///< finding the cells [s]
+};
+
 struct PerceptionResult {
   double time_s = 0.0;  ///< the pipeline's CPU time over every frame [s]
   double map_iou = 0.0, precision = 0.0, recall = 0.0;
@@ -138,6 +157,8 @@ struct PerceptionResult {
   /// In-loop runs only: the frames fused while the arm worked (the fields above are the map
   /// after the scan, which the first phase is planned on).
   std::optional<InLoopMapping> in_loop;
+  /// With `run --unknown occupied` or `near-arm` only (absent: free).
+  std::optional<UnknownSpaceResult> unknown;
 };
 
 /// One anchor a perceived-goals trial aimed at: where the semantics put it and where the scene

@@ -111,6 +111,10 @@ struct PosesW {
 // Lanes of a packet as a bit mask.
 using Mask = uint32_t;
 
+bool key_less(const VoxelKey& a, const VoxelKey& b) {
+  return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+}
+
 }  // namespace
 
 struct FastWorld::Impl {
@@ -119,8 +123,9 @@ struct FastWorld::Impl {
   std::shared_ptr<const DistanceField> all;
   std::shared_ptr<const DistanceField> obstacles;  // without the terrain labels; null if unlabelled
   std::vector<VoxelKey> terrain;
-  std::vector<VoxelKey> occupied;                           // sorted, for do_make_obstacle_field()
-  DistanceFieldOptions field_options;                       // of `all`
+  std::vector<VoxelKey> unknown;       // sorted: the voxels an unknown-space policy added
+  std::vector<VoxelKey> occupied;      // sorted, for do_make_obstacle_field()
+  DistanceFieldOptions field_options;  // of `all`
   Eigen::Isometry3d X_WL0 = Eigen::Isometry3d::Identity();  // base link in W
   std::array<Eigen::Isometry3d, kNumLinks> X_PJ;            // joint frame of link i in its parent
   std::array<Eigen::Vector3d, kNumLinks> axis_J;
@@ -278,6 +283,14 @@ struct FastWorld::Impl {
     PosesW<1> X;
     fk<1>(qf, &X, true);
     for (int i = 0; i < kNumLinks; ++i) (*out)[i] = X.lane(i, 0);
+  }
+
+  // "unknown" when the voxel nearest p_W is one an unknown-space policy added, else "map".
+  std::string object_at(const Eigen::Vector3d& p_W) const {
+    if (unknown.empty()) return "map";
+    VoxelKey key = VoxelKey::Zero();
+    if (all->nearest(p_W, &key).far) return "map";
+    return std::binary_search(unknown.begin(), unknown.end(), key, key_less) ? "unknown" : "map";
   }
 
   const DistanceField& field_for(int s, const ContactAllowance& allow) const {
@@ -683,6 +696,8 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   m.field_options = options.field;
   m.terrain = map.terrain;
   sort_unique(&m.terrain);
+  m.unknown = map.unknown;
+  sort_unique(&m.unknown);
   if (!m.terrain.empty()) {
     std::vector<VoxelKey> rest;
     m.occupied = map.occupied;
@@ -895,7 +910,7 @@ void FastWorld::do_check(const Eigen::Vector4d& q, const ContactAllowance& allow
     contact.p_W = Eigen::Vector3d(c[0], c[1], c[2]);
     const bool terrain_only =
         m.obstacles && m.obstacles->sphere_free(c[0], c[1], c[2], m.model.r[leaf]);
-    contact.other = terrain_only ? "terrain" : "map";
+    contact.other = terrain_only ? "terrain" : m.object_at(contact.p_W);
     out->contacts.push_back(std::move(contact));
   }
   for (size_t p = 0; p < m.self_pairs.size(); ++p) {
@@ -934,13 +949,10 @@ PointProximity FastWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const 
   VoxelKey key = VoxelKey::Zero();
   PointProximity out = impl_->all->nearest(p_W, &key);
   if (!out.far) {
-    out.object = std::binary_search(impl_->terrain.begin(), impl_->terrain.end(), key,
-                                    [](const VoxelKey& a, const VoxelKey& b) {
-                                      return std::lexicographical_compare(a.data(), a.data() + 3,
-                                                                          b.data(), b.data() + 3);
-                                    })
-                     ? "terrain"
-                     : "map";
+    const auto& m = *impl_;
+    out.object = std::binary_search(m.terrain.begin(), m.terrain.end(), key, key_less)   ? "terrain"
+                 : std::binary_search(m.unknown.begin(), m.unknown.end(), key, key_less) ? "unknown"
+                                                                                         : "map";
   }
   return out;
 }

@@ -37,7 +37,7 @@ bool key_less(const VoxelKey& a, const VoxelKey& b) {
 
 struct OctreeWorld::Impl {
   struct Map {
-    std::string name;  // "map" or "terrain"
+    std::string name;  // "map", "unknown" or "terrain"
     bool terrain = false;
     std::shared_ptr<octomap::OcTree> tree;
     std::shared_ptr<fcl::OcTreed> geometry;
@@ -92,12 +92,31 @@ struct OctreeWorld::Impl {
                           std::back_inserter(others_fine), key_less);
     }
     const std::vector<VoxelKey> others = coarsen(others_fine, factor);
+    // The unknown cells a policy added go in their own tree, so contacts name them; a coarse
+    // voxel holding a seen obstacle stays "map".
+    std::vector<VoxelKey> unknown_fine, seen_fine;
+    {
+      std::vector<VoxelKey> unknown = map.unknown;
+      sort_unique(&unknown);
+      std::set_intersection(others_fine.begin(), others_fine.end(), unknown.begin(), unknown.end(),
+                            std::back_inserter(unknown_fine), key_less);
+      std::set_difference(others_fine.begin(), others_fine.end(), unknown.begin(), unknown.end(),
+                          std::back_inserter(seen_fine), key_less);
+    }
+    const std::vector<VoxelKey> seen = coarsen(seen_fine, factor);
+    std::vector<VoxelKey> unknown_only;
+    {
+      const std::vector<VoxelKey> unknown = coarsen(unknown_fine, factor);
+      std::set_difference(unknown.begin(), unknown.end(), seen.begin(), seen.end(),
+                          std::back_inserter(unknown_only), key_less);
+    }
     // A coarse voxel holding anything but terrain stays forbidden for the bucket.
     std::vector<VoxelKey> terrain_only;
     std::set_difference(terrain.begin(), terrain.end(), others.begin(), others.end(),
                         std::back_inserter(terrain_only), key_less);
     voxels = occupied.size();
-    add_map(others, "map", false);
+    add_map(seen, "map", false);
+    add_map(unknown_only, "unknown", false);
     add_map(terrain_only, "terrain", true);
   }
 };

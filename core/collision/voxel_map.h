@@ -32,6 +32,10 @@ struct VoxelMap {
   double resolution_m = 0.1;
   std::vector<VoxelKey> occupied;  ///< every occupied voxel, sorted and unique (terrain included)
   std::vector<VoxelKey> terrain;   ///< subset of `occupied` the bucket may touch when digging
+  /// Subset of `occupied` no sensor saw, made obstacles by an unknown-space policy
+  /// (core/perception/unknown_space.h); the backends name contacts with them "unknown" (those
+  /// labelled terrain stay "terrain").
+  std::vector<VoxelKey> unknown;
 };
 
 /// Ground-truth map of meshes: surface_voxels() of every mesh; meshes of category "terrain" give

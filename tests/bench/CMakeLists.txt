@@ -79,3 +79,6 @@ add_test(NAME bench_install_test
 # Perceived goals: `run --goals perceived` end to end, the sequencer's anchor points (issue 20).
 backhoe_add_test(bench_perceived_goals_test SOURCES perceived_goals_test.cpp
   DEPS backhoe::bench_runner backhoe::bench_trial)
+# Unknown space as a policy: `run --unknown` end to end (issue 20).
+backhoe_add_test(bench_unknown_space_test SOURCES unknown_space_test.cpp
+  DEPS backhoe::bench_runner backhoe::bench_trial nlohmann_json::nlohmann_json)

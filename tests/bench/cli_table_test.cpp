@@ -92,6 +92,10 @@ class CliTable : public ::testing::Test {
     std::ofstream(root_ / "exp_backend.yaml")
         << head << "collision:\n  - {backend: octree, resolution: -0.1}\n";
     std::ofstream(root_ / "exp_limits.yaml") << head << "limits: {memory_mb: lots}\n";
+    std::ofstream(root_ / "exp_unknown.yaml")
+        << head << "collision:\n  - {backend: octree, map: perceived, unknown: nowhere}\n";
+    std::ofstream(root_ / "exp_unknown_oracle.yaml")
+        << head << "collision:\n  - {backend: octree, map: oracle,\n     unknown: occupied}\n";
   }
   void TearDown() override { fs::remove_all(root_); }
 
@@ -202,6 +206,14 @@ TEST_F(CliTable, Run) {
       {base + " --backend octree --goals perceived",
        "--goals perceived without --map-source perceived", kBadInput},
       {base + " --goals truth", "--goals 'truth': expected scene or perceived", kBadInput},
+      {base + " --unknown occupied", "--unknown occupied without --map-source perceived",
+       kBadInput},
+      {base + " --backend octree --unknown near-arm",
+       "--unknown near-arm without --map-source perceived", kBadInput},
+      {base + " --backend octree --map-source perceived --unknown obstacle",
+       "--unknown 'obstacle': expected free, occupied or near-arm", kBadInput},
+      {base + " --backend fast --map-source perceived --unknown ''",
+       "--unknown '': expected free, occupied or near-arm", kBadInput},
       {base + " --backend octree --map-resolution -0.1", "--map-resolution -0.1", kBadInput},
       {base + " --backend fast --map-resolution nan", "--map-resolution nan", kBadInput},
       {"run --scene " + scene_ + " --planner interpolation --seed 1 --out TMP/a_file", "a_file",
@@ -282,6 +294,12 @@ TEST_F(CliTable, Experiment) {
       {"experiment TMP/exp_scene.yaml --out OUT",
        "exp_scene.yaml:2: scene 'no_such_scene.yaml': not found", kBadInput},
       {"experiment TMP/exp_backend.yaml --out OUT", "exp_backend.yaml:6: resolution", kBadInput},
+      {"experiment TMP/exp_unknown.yaml --out OUT",
+       "exp_unknown.yaml:6: unknown 'nowhere': expected free, occupied or near-arm", kBadInput},
+      {"experiment TMP/exp_unknown_oracle.yaml --out OUT",
+       "exp_unknown_oracle.yaml:7: unknown: occupied: unknown space is the cells the sensors did "
+       "not see",
+       kBadInput},
       {"experiment TMP/exp_limits.yaml --out OUT", "exp_limits.yaml:5: memory_mb: got 'lots'",
        kBadInput},
       {"experiment TMP/experiment.yaml --out TMP/a_file --no-progress", "a_file", kBadInput},

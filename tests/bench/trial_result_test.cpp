@@ -68,7 +68,7 @@ TrialResult full_result() {
   r.map_resolution_m = 0.1;
   r.map_source = "perceived";
   r.perception =
-      PerceptionResult{0.5, 0.8, 0.9, 0.85, 1234, 3, {"stereo: few points"}, 12, 17.1, {}};
+      PerceptionResult{0.5, 0.8, 0.9, 0.85, 1234, 3, {"stereo: few points"}, 12, 17.1, {}, {}};
   InLoopMapping loop;
   loop.frame_hz = 2.0;
   loop.frames = 25;
@@ -85,6 +85,9 @@ TrialResult full_result() {
   loop.wall_s = 8.0;
   loop.real_time_factor = 2.75;
   r.perception->in_loop = loop;
+  r.perception->unknown =
+      UnknownSpaceResult{"near-arm", 577466, 830,   2571918, 1970654, 143435, 1249753,
+                         10.0,       8.15,   -92.5, 3.25,    1.75,    0.625};
   r.goal_source = "perceived";
   r.perceived_goals =
       PerceivedGoalsResult{{{"pile.top", {7.55, 0.01, 1.18}, {7.5, 0.0, 1.2}, 0.0548},
@@ -179,6 +182,18 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(b.perception->in_loop->phases[1].phase, "carry");
   EXPECT_EQ(b.perception->in_loop->end.frames, 38);
   EXPECT_EQ(b.perception->in_loop->replans, 1);
+  ASSERT_TRUE(b.perception->unknown.has_value());
+  EXPECT_EQ(b.perception->unknown->policy, "near-arm");
+  EXPECT_EQ(b.perception->unknown->added_voxels, 577466u);
+  EXPECT_EQ(b.perception->unknown->outside_band_voxels, 1249753u);
+  EXPECT_EQ(b.perception->unknown->sector_from_deg, -92.5);
+  EXPECT_EQ(b.perception->unknown->time_s, 0.625);
+  // The default policy (free) writes no block: a free trial's perception is as before.
+  TrialResult free_policy = a;
+  free_policy.perception->unknown.reset();
+  const json jf = to_json(free_policy);
+  EXPECT_FALSE(jf.at("perception").contains("unknown"));
+  EXPECT_FALSE(trial_result_from_json(jf, "test").perception->unknown.has_value());
   EXPECT_EQ(b.verdict.modes, a.verdict.modes);
   EXPECT_EQ(b.verdict.findings, a.verdict.findings);
   EXPECT_EQ(b.verdict.failure_mode, TrialFailure::kEmptyBucket);
@@ -242,6 +257,9 @@ TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
       [](TrialResult* r) { r->perception->in_loop->phases[0].recall += 0.125; },
       [](TrialResult* r) { r->perception->in_loop->stops += 1; },
       [](TrialResult* r) { r->perception->in_loop.reset(); },
+      [](TrialResult* r) { r->perception->unknown->terrain_voxels += 1; },
+      [](TrialResult* r) { r->perception->unknown->policy = "occupied"; },
+      [](TrialResult* r) { r->perception->unknown.reset(); },
       [](TrialResult* r) { r->planner_params["range"] = "1"; },
       [](TrialResult* r) { r->perceived_goals->anchors[0].perceived_W.z() += 0.01; },
       [](TrialResult* r) { r->perceived_goals->anchors[1].error_m = 0.5; },

@@ -874,5 +874,63 @@ TEST(VoxelMap, FromAnOctreeAndTerrainLabels) {
               ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("band -1")));
 }
 
+// Unknown cells an unknown-space policy made obstacles (VoxelMap::unknown): both map backends
+// see them and name their contacts "unknown"; the same voxels seen are "map", and unknown soil
+// labelled terrain stays diggable.
+TEST(VoxelMap, UnknownVoxelsAreObstaclesNamedUnknownByBothBackends) {
+  const Eigen::Vector3d tip_W = robot().task_pose(kRaised).p;
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  X_WO.translation() = tip_W + Eigen::Vector3d(0, 0, 1.0);
+  TriangleMesh pole = cylinder_mesh(0.15, 6.0, X_WO);
+  pole.name = "pole";
+  pole.category = "pole";
+  const VoxelMap ground = oracle_voxel_map(flat_ground_with(), kRes);
+  VoxelMap seen = oracle_voxel_map(flat_ground_with({pole}), kRes);
+  VoxelMap unseen = seen;
+  std::set_difference(
+      seen.occupied.begin(), seen.occupied.end(), ground.occupied.begin(), ground.occupied.end(),
+      std::back_inserter(unseen.unknown), [](const VoxelKey& a, const VoxelKey& b) {
+        return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+      });
+  ASSERT_FALSE(unseen.unknown.empty());
+  for (const VoxelMap* map : {&seen, &unseen}) {
+    const std::string expected = map == &seen ? "map" : "unknown";
+    const OctreeWorld octree(robot(), Eigen::Isometry3d::Identity(), *map);
+    const FastWorld fast(robot(), Eigen::Isometry3d::Identity(), *map);
+    EXPECT_EQ(octree.num_voxels(), map->occupied.size());
+    for (const CollisionWorld* w :
+         {static_cast<const CollisionWorld*>(&octree), static_cast<const CollisionWorld*>(&fast)}) {
+      const CollisionResult r = w->check(kRaised);
+      EXPECT_FALSE(r.valid) << w->name();
+      ASSERT_FALSE(r.contacts.empty()) << w->name();
+      for (const Contact& c : r.contacts) EXPECT_EQ(c.other, expected) << w->name();
+      EXPECT_THAT(r.reason, HasSubstr("touches " + expected)) << w->name();
+      Eigen::Vector4d away = kRaised;
+      away(0) += 60 * kDeg;
+      EXPECT_TRUE(w->is_valid(away)) << w->name();
+    }
+  }
+  // Unknown voxels labelled terrain (the dig zone's unseen soil) are terrain: the bucket digs
+  // into them with the dig allowance, nowhere else.
+  VoxelMap soil = ground;
+  soil.unknown = ground.terrain;
+  const OctreeWorld octree(robot(), Eigen::Isometry3d::Identity(), soil);
+  const FastWorld fast(robot(), Eigen::Isometry3d::Identity(), soil);
+  TaskPose in_soil;
+  in_soil.p = Eigen::Vector3d(7.0, 0.0, -0.4);
+  in_soil.psi = 95 * kDeg;
+  const IkResult ik = robot().inverse_kinematics(in_soil);
+  ASSERT_TRUE(ik.ok());
+  ContactAllowance dig;
+  dig.bucket_terrain = true;
+  for (const CollisionWorld* w :
+       {static_cast<const CollisionWorld*>(&octree), static_cast<const CollisionWorld*>(&fast)}) {
+    const CollisionResult r = w->check(ik.q);
+    ASSERT_FALSE(r.valid) << w->name();
+    for (const Contact& c : r.contacts) EXPECT_EQ(c.other, "terrain") << w->name();
+    EXPECT_TRUE(w->is_valid(ik.q, dig)) << w->name() << ": " << w->check(ik.q, dig).reason;
+  }
+}
+
 }  // namespace
 }  // namespace backhoe
