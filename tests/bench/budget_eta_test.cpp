@@ -212,6 +212,46 @@ TEST_F(ExperimentBudget, PerceivedGoalsAreACollisionSettingOfAPerceivedMap) {
               HasSubstr("goals 'truth': expected scene or perceived"));
 }
 
+TEST_F(ExperimentBudget, UnknownSpaceIsACollisionSettingOfAPerceivedMap) {
+  const ExperimentSpec spec = load(
+      "collision: [{backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180}},\n"
+      "            {backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180},\n"
+      "             unknown: near-arm},\n"
+      "            {backend: fast, map: perceived, unknown: occupied},\n"
+      "            {backend: octree, map: perceived, unknown: free}]");
+  ASSERT_EQ(spec.collision.size(), 4u);
+  EXPECT_EQ(spec.collision[0].unknown, UnknownPolicy::kFree);
+  EXPECT_EQ(spec.collision[0].label(), "octree-perceived-0.1-scan180x12");  // as before
+  EXPECT_EQ(spec.collision[1].unknown, UnknownPolicy::kNearArm);
+  EXPECT_EQ(spec.collision[1].label(), "octree-perceived-0.1-scan180x12-unknown-near-arm");
+  EXPECT_EQ(spec.collision[2].label(), "fast-perceived-0.1-unknown-occupied");
+  EXPECT_EQ(spec.collision[3].label(), "octree-perceived-0.1");  // free given: the old label
+  const std::vector<TrialSpec> trials = expand_trials(spec);
+  ASSERT_EQ(trials.size(), 4u);
+  EXPECT_EQ(trials[1].experiment_key,
+            "truck_loading/octree-perceived-0.1-scan180x12-unknown-near-arm/ideal");
+  // The identity names the policy only where it is not free (older experiments keep theirs).
+  const nlohmann::json identity = experiment_identity(spec);
+  EXPECT_FALSE(identity["collision"][0].contains("unknown"));
+  EXPECT_EQ(identity["collision"][1]["unknown"], "near-arm");
+  EXPECT_EQ(identity["collision"][2]["unknown"], "occupied");
+  EXPECT_FALSE(identity["collision"][3].contains("unknown"));
+  const auto message = [&](const std::string& line) {
+    try {
+      load(line);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message("collision: [{backend: octree, map: oracle, unknown: occupied}]"),
+              HasSubstr("e.yaml:6: unknown: occupied: unknown space is the cells the sensors"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, unknown: [occupied]}]"),
+              HasSubstr("unknown"));
+  EXPECT_THAT(message("collision: [{backend: octree, map: perceived, unknown: Occupied}]"),
+              HasSubstr("unknown 'Occupied': expected free, occupied or near-arm"));
+}
+
 // A run of paper.yaml's shape (3 scenes x 12 planners x 20 seeds) whose planners differ 60-fold
 // in trial duration, slowest first in the expansion (as the DMP is), with a seeded +-30 %
 // spread per trial; two jobs, list-scheduled in launch order.
