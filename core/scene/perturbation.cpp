@@ -93,7 +93,12 @@ PerturbationSample perturb_scene(Scene* scene, const PerturbationSpec& spec, uin
       const double dx = draw(&rng, spec.obstacles.distribution, spec.obstacles.xy_m);
       const double dy = draw(&rng, spec.obstacles.distribution, spec.obstacles.xy_m);
       const double dyaw = draw(&rng, spec.obstacles.distribution, spec.obstacles.yaw_rad);
+      const Eigen::Vector3d was = o.X_WO.translation();
       o.X_WO = moved(o.X_WO, dx, dy, dyaw);
+      if (o.motion) {  // its walk moves and turns with it, about its start
+        o.motion->to_W = o.X_WO.translation() +
+                         Eigen::AngleAxisd(dyaw, Eigen::Vector3d::UnitZ()) * (o.motion->to_W - was);
+      }
       sample.emplace_back("obstacle " + o.name + " dx", dx);
       sample.emplace_back("obstacle " + o.name + " dy", dy);
       sample.emplace_back("obstacle " + o.name + " dyaw", dyaw);

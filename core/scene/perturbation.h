@@ -4,7 +4,8 @@
 /// Rakita, Gleicher, Toussaint, Kavraki, "MotionBenchMaker: A Tool to Generate and Benchmark
 /// Motion Planning Datasets", RA-L 2022, doi:10.1109/LRA.2021.3133603): the truck pose, the pile
 /// and the obstacle poses are moved by offsets drawn per trial seed from a uniform or Gaussian
-/// distribution. Goals anchored to the truck or the pile move with them.
+/// distribution. Goals anchored to the truck or the pile move with them; a moving obstacle's
+/// walk (its end point) moves and turns with its start pose.
 #include <cstdint>
 #include <string>
 #include <utility>

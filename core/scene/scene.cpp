@@ -111,6 +111,8 @@ Range at_least_one_cell(double resolution_m) {
           "a length in metres of at least one terrain cell (resolution " +
               format_number(resolution_m) + " m)"};
 }
+Range nonnegative_seconds() { return {0.0, kInf, false, false, "a time in seconds >= 0"}; }
+Range positive_speed() { return {0.0, kInf, true, false, "a positive speed in metres per second"}; }
 Range angle_deg(double lo, double hi) {
   return {lo, hi, false, false,
           "an angle in degrees in [" + format_number(lo) + ", " + format_number(hi) + "]"};
@@ -705,6 +707,8 @@ class Loader {
         if (!in_body(o)) break;
       }
       shift.push_back(o.X_WO.translation().head<2>() - p0);
+      // A walk keeps its course: its end moves with the site (as positions do).
+      if (o.motion) o.motion->to_W.head<2>() = xy(o.motion->to_W.head<2>());
     }
     for (auto& entry : s->constraints) {
       ConstraintSpec& spec = entry.second;
@@ -1014,14 +1018,15 @@ class Loader {
                                         {"sphere", Obstacle::Shape::kSphere}});
     switch (o.shape) {
       case Obstacle::Shape::kBox:
-        allow_keys(m, {"name", "category", "shape", "size", "pose"}, " (for shape box)");
+        allow_keys(m, {"name", "category", "shape", "size", "pose", "motion"}, " (for shape box)");
         break;
       case Obstacle::Shape::kCylinder:
-        allow_keys(m, {"name", "category", "shape", "radius", "length", "pose"},
+        allow_keys(m, {"name", "category", "shape", "radius", "length", "pose", "motion"},
                    " (for shape cylinder)");
         break;
       case Obstacle::Shape::kSphere:
-        allow_keys(m, {"name", "category", "shape", "radius", "pose"}, " (for shape sphere)");
+        allow_keys(m, {"name", "category", "shape", "radius", "pose", "motion"},
+                   " (for shape sphere)");
         break;
     }
     o.name = claimed_name(m);
@@ -1041,7 +1046,40 @@ class Loader {
         break;
     }
     o.X_WO = as_pose(require(m, "pose", "a pose {xyz: [x, y, z], rpy_deg: [roll, pitch, yaw]}"));
+    if (auto mf = optional(m, "motion")) o.motion = parse_motion(*mf);
     return o;
+  }
+
+  /// {path: straight, to: [x, y, z], speed_mps, start_s: {min, max} or a number of seconds}.
+  ObstacleMotion parse_motion(const Field& f) const {
+    const MapView m =
+        as_map(f, "a motion {path: straight, to: [x, y, z], speed_mps, start_s: {min, max}}");
+    allow_keys(m, {"path", "to", "speed_mps", "start_s"});
+    ObstacleMotion motion;
+    if (auto p = optional(m, "path")) {
+      motion.path =
+          as_enum<ObstacleMotion::Path>(*p, {{"straight", ObstacleMotion::Path::kStraight}});
+    }
+    motion.to_W = as_xyz(require(m, "to", "3 values [x, y, z] in metres: where it walks to"));
+    motion.speed_mps = number(m, "speed_mps", positive_speed());
+    const std::string start_expected =
+        "a start time in seconds >= 0, or {min, max} to draw it per trial seed";
+    const Field start = require(m, "start_s", start_expected);
+    if (start.node.IsMap()) {
+      const MapView sm = as_map(start, start_expected);
+      allow_keys(sm, {"min", "max"});
+      motion.start_min_s = number(sm, "min", nonnegative_seconds());
+      const Field max_f = require(sm, "max", "a time in seconds >= min");
+      motion.start_max_s = as_number(max_f, nonnegative_seconds());
+      if (motion.start_max_s < motion.start_min_s) {
+        fail(max_f, "got " + max_f.node.Scalar(),
+             "a time in seconds >= min (" + format_number(motion.start_min_s) + " s)");
+      }
+    } else {
+      motion.start_min_s = motion.start_max_s = as_number(start, nonnegative_seconds());
+    }
+    motion.start_s = motion.start_min_s;
+    return motion;
   }
 
   SensorRig parse_sensors(const Field& f) {
@@ -1408,9 +1446,23 @@ class Writer {
           break;
       }
       pose("pose", o.X_WO);
+      if (o.motion) motion(*o.motion);
       out_ << YAML::EndMap;
     }
     out_ << YAML::EndSeq;
+  }
+
+  void motion(const ObstacleMotion& m) {
+    using YAML::Key;
+    using YAML::Value;
+    out_ << Key << "motion" << Value << YAML::Flow << YAML::BeginMap;
+    out_ << Key << "path" << Value << "straight";
+    numbers("to", m.to_W);
+    number("speed_mps", m.speed_mps);
+    out_ << Key << "start_s" << Value << YAML::Flow << YAML::BeginMap;
+    number("min", m.start_min_s);
+    number("max", m.start_max_s);
+    out_ << YAML::EndMap << YAML::EndMap;
   }
 
   void sensors(const SensorRig& rig) {

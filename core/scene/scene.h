@@ -90,8 +90,27 @@ struct Truck {
   double cab_gap_m = 0.3;     ///< gap between the front wall of the bed and the cab
 };
 
-/// A static obstacle. `category` is semantic ("pole", "fence", "worker", "power_line", "box", ...)
-/// and is used by reports and no-go constraints; `shape` decides the geometry.
+/// How an obstacle moves during a trial (issue 20: a worker walking into the swing path). The
+/// time is the task's clock: trajectory time, 0 when the first phase starts (the scan before the
+/// task, and the planners' view of the scene, see every obstacle at its start pose X_WO). One
+/// path so far, kStraight: from X_WO's origin in a straight line to `to_W` at `speed_mps`,
+/// starting at `start_s`, then standing at `to_W`; the orientation stays. Where an obstacle is at
+/// a time is obstacle_pose_at (core/scene/obstacle_motion.h), for every user.
+struct ObstacleMotion {
+  enum class Path { kStraight };
+  Path path = Path::kStraight;
+  Eigen::Vector3d to_W = Eigen::Vector3d::Zero();  ///< where the shape's centre ends [m]
+  double speed_mps = 0.0;                          ///< > 0
+  /// The start time is drawn per trial, uniformly in [start_min_s, start_max_s] (>= 0), by
+  /// draw_obstacle_motions; `start_s` holds the draw (start_min_s until one is made) [s].
+  double start_min_s = 0.0;
+  double start_max_s = 0.0;
+  double start_s = 0.0;
+};
+
+/// A scene obstacle, static unless it has a `motion`. `category` is semantic ("pole", "fence",
+/// "worker", "power_line", "box", ...) and is used by reports and no-go constraints; `shape`
+/// decides the geometry.
 struct Obstacle {
   enum class Shape { kBox, kCylinder, kSphere };
   std::string name;
@@ -100,7 +119,9 @@ struct Obstacle {
   /// Box: full extents (x, y, z). Cylinder: (radius, length, 0), axis along the obstacle's z.
   /// Sphere: (radius, 0, 0).
   Eigen::Vector3d size = Eigen::Vector3d::Zero();
-  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();  ///< its start pose when it moves
+  std::optional<ObstacleMotion> motion;                    ///< none: static
+  bool moves() const { return motion.has_value(); }
 };
 
 struct RobotPlacement {

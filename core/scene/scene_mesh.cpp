@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/scene/obstacle_motion.h"
+
 namespace backhoe {
 
 namespace {
@@ -253,6 +255,24 @@ std::vector<TriangleMesh> scene_meshes(const Scene& scene) {
   meshes.push_back(terrain_mesh(scene.terrain));
   if (scene.truck) meshes.push_back(truck_mesh(*scene.truck));
   for (const Obstacle& o : scene.obstacles) meshes.push_back(obstacle_mesh(o));
+  return meshes;
+}
+
+std::vector<TriangleMesh> static_scene_meshes(const Scene& scene) {
+  std::vector<TriangleMesh> meshes;
+  meshes.push_back(terrain_mesh(scene.terrain));
+  if (scene.truck) meshes.push_back(truck_mesh(*scene.truck));
+  for (const Obstacle& o : scene.obstacles) {
+    if (!o.moves()) meshes.push_back(obstacle_mesh(o));
+  }
+  return meshes;
+}
+
+std::vector<TriangleMesh> moving_obstacle_meshes(const Scene& scene, double t_s) {
+  std::vector<TriangleMesh> meshes;
+  for (const Obstacle& o : scene.obstacles) {
+    if (o.moves()) meshes.push_back(obstacle_mesh(obstacle_at(o, t_s)));
+  }
   return meshes;
 }
 

@@ -39,7 +39,13 @@ TriangleMesh terrain_mesh(const Terrain& terrain, double skirt_depth_m = 1.0);
 TriangleMesh truck_mesh(const Truck& truck);
 TriangleMesh obstacle_mesh(const Obstacle& obstacle);
 
-/// Every static object of the scene: terrain first, then the truck (if any), then obstacles.
+/// Every object of the scene: terrain first, then the truck (if any), then obstacles, each at its
+/// start pose (a moving obstacle where it stands before its motion starts).
 std::vector<TriangleMesh> scene_meshes(const Scene& scene);
+/// scene_meshes without the moving obstacles (Obstacle::moves): what stays put.
+std::vector<TriangleMesh> static_scene_meshes(const Scene& scene);
+/// The moving obstacles' meshes where each is at task time t_s (obstacle_pose_at), in scene
+/// order; empty for a scene without moving obstacles.
+std::vector<TriangleMesh> moving_obstacle_meshes(const Scene& scene, double t_s);
 
 }  // namespace backhoe

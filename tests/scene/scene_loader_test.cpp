@@ -592,6 +592,15 @@ TEST(SceneLoader, PhaseKindNames) {
           "obstacle " + oa.name);
     vec(oa.size, ob.size, "obstacle size " + oa.name);
     iso(oa.X_WO, ob.X_WO, "obstacle pose " + oa.name);
+    check(oa.moves() == ob.moves(), "obstacle motion " + oa.name);
+    if (diff.empty() && oa.moves()) {
+      const ObstacleMotion &ma = *oa.motion, &mb = *ob.motion;
+      check(ma.path == mb.path, "obstacle path " + oa.name);
+      vec(ma.to_W, mb.to_W, "obstacle motion to " + oa.name);
+      vec(Eigen::Vector3d(ma.speed_mps, ma.start_min_s, ma.start_max_s),
+          Eigen::Vector3d(mb.speed_mps, mb.start_min_s, mb.start_max_s),
+          "obstacle motion numbers " + oa.name);
+    }
   }
   check(a.sensors.lasers.size() == b.sensors.lasers.size(), "lasers");
   for (size_t i = 0; diff.empty() && i < a.sensors.lasers.size(); ++i) {
@@ -727,7 +736,15 @@ const BadScene kBadScenes[] = {
      "unknown key (did you mean 'obstacles'?)", "one of: format_version, name, description"},
     {"bad_unknown_key_for_shape.yaml", "bad_unknown_key_for_shape.yaml:11:31",
      "obstacles[0].radius", "unknown key",
-     "one of: name, category, shape, size, pose (for shape box)"},
+     "one of: name, category, shape, size, pose, motion (for shape box)"},
+    {"bad_motion_speed.yaml", "bad_motion_speed.yaml:12:43", "obstacles[0].motion.speed_mps",
+     "got -1.2", "a positive speed in metres per second"},
+    {"bad_motion_non_finite.yaml", "bad_motion_non_finite.yaml:12:23", "obstacles[0].motion.to[1]",
+     "got .nan (not finite)", "a finite coordinate in metres"},
+    {"bad_motion_unknown_key.yaml", "bad_motion_unknown_key.yaml:12:32",
+     "obstacles[0].motion.speed", "unknown key", "one of: path, to, speed_mps, start_s"},
+    {"bad_motion_start_order.yaml", "bad_motion_start_order.yaml:12:71",
+     "obstacles[0].motion.start_s.max", "got 2", "a time in seconds >= min (4 s)"},
     {"bad_merge_key.yaml", "bad_merge_key.yaml:12:8", "terrain.features[1].<<",
      "got a YAML merge key", "yaml-cpp does not expand '<<' merges"},
     {"bad_duplicate_key.yaml", "bad_duplicate_key.yaml:10:3", "terrain.resolution", "duplicate key",
