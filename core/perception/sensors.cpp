@@ -402,10 +402,11 @@ SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec
 }
 
 SensorSimulator::SensorSimulator(const Scene& scene, const Backhoe& robot, LaserSimSettings laser)
-    : scene_(scene), robot_(robot), laser_(laser), static_meshes_(scene_meshes(scene)) {}
+    : scene_(scene), robot_(robot), laser_(laser), static_meshes_(static_scene_meshes(scene)) {}
 
-SensorFrame SensorSimulator::simulate(const Eigen::Vector4d& q, uint64_t seed) const {
+SensorFrame SensorSimulator::simulate(const Eigen::Vector4d& q, uint64_t seed, double t_s) const {
   std::vector<TriangleMesh> meshes = static_meshes_;
+  for (TriangleMesh& m : moving_obstacle_meshes(scene_, t_s)) meshes.push_back(std::move(m));
   for (TriangleMesh& m : robot_meshes(robot_, scene_.robot.X_WB, q)) meshes.push_back(std::move(m));
   const RayCaster caster(meshes);
   SensorFrame frame;

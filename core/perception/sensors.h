@@ -160,13 +160,17 @@ struct SensorFrame {
   std::optional<StereoPair> stereo;
 };
 
-/// Simulates the scene's rig: the static scene meshes are built once, the robot's own shapes are
-/// added at each frame's q (so the sensors see the arm, which the self filter must remove).
+/// Simulates the scene's rig: the static scene meshes are built once; the moving obstacles are
+/// added where they are at each frame's task time and the robot's own shapes at its q (so the
+/// sensors see the arm, which the self filter must remove).
 class SensorSimulator {
  public:
   SensorSimulator(const Scene& scene, const Backhoe& robot, LaserSimSettings laser = {});
-  /// One frame at joint state q. Noise streams derive from `seed` and the sensor names.
-  SensorFrame simulate(const Eigen::Vector4d& q, uint64_t seed) const;
+  /// One frame at joint state q, taken at task time t_s (core/scene/obstacle_motion.h: a moving
+  /// obstacle is rendered at obstacle_pose_at(o, t_s); at t_s <= 0, before the task, every one
+  /// stands at its start pose). Noise streams derive from `seed` and the sensor names.
+  SensorFrame simulate(const Eigen::Vector4d& q, uint64_t seed, double t_s = 0.0) const;
+  /// The scene's meshes without its moving obstacles (static_scene_meshes).
   const std::vector<TriangleMesh>& static_meshes() const { return static_meshes_; }
 
  private:

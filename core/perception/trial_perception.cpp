@@ -52,10 +52,10 @@ MapFusion::MapFusion(const TrialPerception& rig)
   set_stereo_threads(1);
 }
 
-void MapFusion::add_frame(const Eigen::Vector4d& q, uint64_t frame_seed,
-                          const SensorFaults& faults) {
+void MapFusion::add_frame(const Eigen::Vector4d& q, uint64_t frame_seed, const SensorFaults& faults,
+                          double t_s) {
   const auto t_sim = std::chrono::steady_clock::now();
-  SensorFrame frame = rig_.sim_.simulate(q, frame_seed);
+  SensorFrame frame = rig_.sim_.simulate(q, frame_seed, t_s);
   inject_faults(frame, faults, frame_seed);
   simulation_s_ += seconds_since(t_sim);
   const FrameResult r = pipeline_.process(frame);

@@ -71,8 +71,10 @@ class TrialPerception {
 class MapFusion {
  public:
   explicit MapFusion(const TrialPerception& rig);
-  /// One frame of the rig at joint state q, its sensor noise (and faults) from `frame_seed`.
-  void add_frame(const Eigen::Vector4d& q, uint64_t frame_seed, const SensorFaults& faults = {});
+  /// One frame of the rig at joint state q, its sensor noise (and faults) from `frame_seed`,
+  /// taken at task time t_s (moving obstacles where they are then; 0: before the task).
+  void add_frame(const Eigen::Vector4d& q, uint64_t frame_seed, const SensorFaults& faults = {},
+                 double t_s = 0.0);
   /// Frees the map's voxels the arm fills at joint state q (its collision shapes grown by the
   /// self filter's padding): the arm is there, so nothing else is. A frame's self filter drops the
   /// points on the arm, but the arm hides what is behind it, so no ray clears the voxels it has

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "core/collision/fcl_scene_world.h"
+#include "core/scene/scene_mesh.h"
 #include "core/sim/execution.h"
 
 namespace backhoe {
@@ -118,7 +119,7 @@ class ExecutionRun {
         dig_phase_(first_dig_phase(phases_, settings)),
         world_(robot, scene, world_settings(settings, dig_phase_), q_ref_, seed),
         struck_m3_(world_.cavity().struck_volume_m3),
-        exact_(robot, scene),
+        exact_(robot, scene.robot.X_WB, static_scene_meshes(scene)),  // moving ones: world_
         controller_(robot, scene.robot.X_WB, settings, world_.effort_limits(),
                     settings.soil.bulk_density_kg_m3 * settings.soil.fill_level * struck_m3_) {
     bool target_set = false;
@@ -128,6 +129,9 @@ class ExecutionRun {
         if (!target_set) world_.set_delivery_target(p.deliver_to);  // the first dump's
         target_set = true;
       }
+    }
+    for (const Obstacle& o : scene.obstacles) {
+      if (o.moves()) report_.moving_obstacles.push_back({o.name, o.motion->start_s});
     }
     update_dump_start();
     next_record_t_ = ref_.start_time();
@@ -246,7 +250,8 @@ class ExecutionRun {
     const Eigen::Vector4d tau = controller_.update(qr, qdr, q, qd, dt_, qddr);
     const Eigen::Vector4d applied =
         tau.cwiseMax(-world_.effort_limits()).cwiseMin(world_.effort_limits());
-    world_.step(applied);  // SimWorld adds the joint damping
+    world_.set_task_time(t_traj);  // moving obstacles where they are at the step's end
+    world_.step(applied);          // SimWorld adds the joint damping
     if (!measure) return;
     const Eigen::Vector4d q1 = world_.q(), qd1 = world_.qd();
     measure_tracking(applied, qr, q1, qd1, t_traj);
@@ -306,7 +311,18 @@ class ExecutionRun {
       it->second.second = t_traj;
       SimContact& rec = report_.contacts[it->second.first];
       rec.depth_m = std::max(rec.depth_m, c.depth_m);
+      for (MovingObstacleTrack& m : report_.moving_obstacles) {
+        if (m.name == c.other) note_distance(&m, 0.0, t_traj);
+      }
     }
+  }
+
+  void note_distance(MovingObstacleTrack* m, double d, double t_traj) {
+    if (d < m->min_distance_m) {
+      m->min_distance_m = d;
+      m->min_distance_t_s = t_traj;
+    }
+    report_.min_clearance_m = std::min(report_.min_clearance_m, d);
   }
 
   void sample_clearance(const ExecutionPhase& phase, const Eigen::Vector4d& q1, double t_traj) {
@@ -318,6 +334,9 @@ class ExecutionRun {
       qc(j) = std::clamp(qc(j), robot_.limits()[j].lower_rad, robot_.limits()[j].upper_rad);
     }
     report_.min_clearance_m = std::min(report_.min_clearance_m, exact_.clearance(qc, allow));
+    for (MovingObstacleTrack& m : report_.moving_obstacles) {
+      note_distance(&m, world_.arm_distance_to(m.name), t_traj);
+    }
     next_clearance_t_ += settings_.clearance_period_s;
   }
 

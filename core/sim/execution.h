@@ -175,6 +175,19 @@ struct SimContact {
   double depth_m = 0.0;  ///< deepest penetration seen during the episode (positive) [m]
 };
 
+/// A moving scene obstacle (Obstacle::motion) during an execution. The harness moves it as a
+/// kinematic body along obstacle_pose_at on the trajectory's clock (which waits while the soil
+/// settles, and so does the obstacle); an arm contact with it is a SimContact named after it.
+struct MovingObstacleTrack {
+  std::string name;
+  double start_s = 0.0;  ///< the trial's start time of its motion (ObstacleMotion::start_s)
+  /// The smallest distance between the arm's link shapes (swing link to bucket, as simulated) and
+  /// the obstacle where it was, sampled with the clearance (SimSettings::clearance_period_s)
+  /// and at every step it touched the arm (0) [m]; and the trajectory time of it [s].
+  double min_distance_m = std::numeric_limits<double>::infinity();
+  double min_distance_t_s = std::numeric_limits<double>::quiet_NaN();
+};
+
 /// kEmptyBucket: the bucket should have held soil and held (nearly) none: a filled run whose
 /// fill rolled off while settling, or a dig run that scooped less than
 /// FailureThresholds::empty_fill_factor.
@@ -231,7 +244,10 @@ struct ExecutionReport {
   bool executed_collision = false;  ///< any contact was reported
   double cycle_time_s = 0.0;        ///< from the start until the arm settled at the final reference
   double energy_j = 0.0;            ///< integral of sum |tau_i qd_i| [J]
+  /// Smallest FCL distance between the arm at the simulated joints and the static scene, or the
+  /// moving obstacles' min_distance_m when smaller.
   double min_clearance_m = std::numeric_limits<double>::infinity();
+  std::vector<MovingObstacleTrack> moving_obstacles;  ///< in scene order
   FailureMode failure = FailureMode::kNone;
   /// The particles spill and delivered fractions are of: all of the fill, or those scooped in
   /// a dig run (pile particles left on the terrain are never spill).
@@ -426,6 +442,13 @@ class SimWorld {
     double depth_m = 0.0;
   };
   std::vector<LinkContact> arm_contacts() const;
+  /// Moves every moving obstacle's kinematic body to where it is at task time t_s
+  /// (obstacle_pose_at); the next step() sees it there (and moving at the speed it took).
+  void set_task_time(double t_s);
+  /// Smallest distance [m] between the arm's link shapes and the moving obstacle `name` as they
+  /// stand (GJK on Bullet's shapes; 0 when they overlap). Throws std::invalid_argument naming the
+  /// obstacle when the scene has no moving obstacle of that name.
+  double arm_distance_to(const std::string& name) const;
   /// Torque limits [N m] and joint viscous damping [N m s / rad] from the URDF.
   const Eigen::Vector4d& effort_limits() const;
   const Eigen::Vector4d& joint_damping() const;

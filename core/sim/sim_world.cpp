@@ -12,6 +12,10 @@
 // resultant direction is not resolved), and particles that come to rest stay particles (no
 // merging back into the heightfield).
 #include <BulletCollision/CollisionShapes/btHeightfieldTerrainShape.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkEpaPenetrationDepthSolver.h>
+#include <BulletCollision/NarrowPhaseCollision/btGjkPairDetector.h>
+#include <BulletCollision/NarrowPhaseCollision/btPointCollector.h>
+#include <BulletCollision/NarrowPhaseCollision/btVoronoiSimplexSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -22,8 +26,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
+#include <stdexcept>
 
+#include "core/scene/obstacle_motion.h"
 #include "core/scene/scene_mesh.h"
 #include "core/scene/seed.h"
 #include "core/sim/bucket_geometry.h"
@@ -172,8 +179,9 @@ struct SimWorld::Impl {
     return shape;
   }
 
+  /// A body of the scene (mass 0); `kinematic`: one that set_task_time moves.
   void add_static(btCollisionShape* shape, const btTransform& X_W, const std::string& name,
-                  int group) {
+                  int group, bool kinematic = false) {
     btRigidBody::btRigidBodyConstructionInfo info(0.0, nullptr, shape);
     info.m_startWorldTransform = X_W;
     info.m_friction = static_cast<btScalar>(settings.soil.friction);
@@ -182,6 +190,10 @@ struct SimWorld::Impl {
     info.m_spinningFriction = static_cast<btScalar>(settings.soil.spinning_friction);
     auto body = std::make_unique<btRigidBody>(info);
     body->setUserIndex(static_cast<int>(static_names.size()));
+    if (kinematic) {  // before it joins the world, which keeps its kinematic bodies apart
+      body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+      body->setActivationState(DISABLE_DEACTIVATION);
+    }
     static_names.push_back(name);
     world.addRigidBody(body.get(), group, kGroupArm | kGroupSoil);
     statics.push_back(std::move(body));
@@ -502,7 +514,7 @@ struct SimWorld::Impl {
   }
 
   void build_static_meshes() {
-    for (const TriangleMesh& mesh : scene_meshes(scene)) {
+    for (const TriangleMesh& mesh : static_scene_meshes(scene)) {
       if (mesh.category == "terrain") continue;  // the heightfield above
       auto tm = std::make_unique<btTriangleMesh>();
       for (const Eigen::Vector3i& t : mesh.triangles) {
@@ -512,6 +524,37 @@ struct SimWorld::Impl {
       keep(shape);
       meshes.push_back(std::move(tm));
       add_static(shape, btTransform::getIdentity(), mesh.name, kGroupStatic);
+    }
+  }
+
+  // Moving obstacles: kinematic bodies of their primitive shape, moved by set_task_time. In the
+  // static group, so they meet the arm and the soil (Bullet pairs no kinematic with static body).
+  struct MovingBody {
+    const Obstacle* obstacle = nullptr;
+    btRigidBody* body = nullptr;
+    btConvexShape* shape = nullptr;
+  };
+  std::vector<MovingBody> moving;
+
+  void build_moving_obstacles() {
+    for (const Obstacle& o : scene.obstacles) {
+      if (!o.moves()) continue;
+      btConvexShape* shape = nullptr;
+      switch (o.shape) {
+        case Obstacle::Shape::kBox:
+          shape = new btBoxShape(bt(Eigen::Vector3d(0.5 * o.size)));
+          break;
+        case Obstacle::Shape::kCylinder:
+          shape =
+              new btCylinderShapeZ(bt(Eigen::Vector3d(o.size.x(), o.size.x(), 0.5 * o.size.y())));
+          break;
+        case Obstacle::Shape::kSphere:
+          shape = new btSphereShape(static_cast<btScalar>(o.size.x()));
+          break;
+      }
+      keep(shape);
+      add_static(shape, bt(o.X_WO), o.name, kGroupStatic, true);
+      moving.push_back({&o, statics.back().get(), shape});
     }
   }
 
@@ -672,6 +715,7 @@ SimWorld::SimWorld(const Backhoe& robot, const Scene& scene, const SimSettings& 
     w.build_spawn_sites();
   }
   w.build_static_meshes();
+  w.build_moving_obstacles();
   w.build_arm(q0);
 }
 
@@ -912,6 +956,39 @@ std::vector<SimWorld::LinkContact> SimWorld::arm_contacts() const {
     }
   }
   return out;
+}
+
+void SimWorld::set_task_time(double t_s) {
+  for (const Impl::MovingBody& m : impl_->moving) {
+    m.body->setWorldTransform(bt(obstacle_pose_at(*m.obstacle, t_s)));
+  }
+}
+
+double SimWorld::arm_distance_to(const std::string& name) const {
+  const Impl& w = *impl_;
+  const auto it = std::find_if(w.moving.begin(), w.moving.end(),
+                               [&](const Impl::MovingBody& m) { return m.obstacle->name == name; });
+  if (it == w.moving.end()) {
+    throw std::invalid_argument("scene '" + w.scene.name + "' has no moving obstacle '" + name +
+                                "'");
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& collider : w.colliders) {
+    const auto* compound = static_cast<const btCompoundShape*>(collider->getCollisionShape());
+    for (int i = 0; i < compound->getNumChildShapes(); ++i) {
+      btVoronoiSimplexSolver simplex;
+      btGjkEpaPenetrationDepthSolver epa;
+      btGjkPairDetector gjk(static_cast<const btConvexShape*>(compound->getChildShape(i)),
+                            it->shape, &simplex, &epa);
+      btGjkPairDetector::ClosestPointInput input;
+      input.m_transformA = collider->getWorldTransform() * compound->getChildTransform(i);
+      input.m_transformB = it->body->getWorldTransform();
+      btPointCollector result;
+      gjk.getClosestPoints(input, result, nullptr);
+      if (result.m_hasResult) best = std::min(best, std::max(0.0, double(result.m_distance)));
+    }
+  }
+  return best;
 }
 
 const Eigen::Vector4d& SimWorld::effort_limits() const { return impl_->effort; }
