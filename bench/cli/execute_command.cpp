@@ -16,6 +16,7 @@
 #include "core/control/trajectory.h"
 #include "core/io/atomic_write.h"
 #include "core/io/text.h"
+#include "core/scene/obstacle_motion.h"
 #include "core/scene/perturbation.h"
 
 namespace fs = std::filesystem;
@@ -144,6 +145,7 @@ int run_execute(const ExecuteOptions& options, std::ostream& out) {
     throw std::runtime_error("output folder " + dir.string() +
                              " cannot be created: " + (ec ? ec.message() : "not a directory"));
   }
+  draw_obstacle_motions(&scene, seed);  // a moving obstacle starts when the trial's did
   SimSettings settings;
   settings.hydraulics.enabled = hydraulics;
   settings.soil.start = dig_pile ? SoilStart::kSoil : SoilStart::kFilled;

@@ -29,6 +29,7 @@
 #include "core/perception/sensors.h"
 #include "core/perception/trial_perception.h"
 #include "core/robot/backhoe.h"
+#include "core/scene/obstacle_motion.h"
 #include "core/scene/scene.h"
 #include "core/scene/scene_mesh.h"
 #include "core/scene/seed.h"
@@ -509,14 +510,57 @@ SimSettings trial_sim_settings(const RunOptions& options) {
   return sim;
 }
 
+// The trial's record of each moving obstacle, before anything has happened: its drawn start
+// (draw_obstacle_motions has been made) and the margin that attributes a monitor stop to it: two
+// voxels of the map and 0.1 m of sensor noise and mixed returns.
+std::vector<MovingObstacleResult> moving_obstacle_records(const Scene& scene,
+                                                          const RunOptions& options) {
+  std::vector<MovingObstacleResult> out;
+  for (const Obstacle& o : scene.obstacles) {
+    if (!o.moves()) continue;
+    MovingObstacleResult m;
+    m.name = o.name;
+    m.category = o.category;
+    m.start_s = o.motion->start_s;
+    m.arrival_s = obstacle_arrival_s(o);
+    m.stop_margin_m = 2.0 * options.map_resolution_m + 0.1;
+    out.push_back(m);
+  }
+  return out;
+}
+
+// What the Bullet run measured of each moving obstacle: its nearest approach and any contact.
+void record_moving_obstacles(const ExecutionReport& report,
+                             std::vector<MovingObstacleResult>* moving) {
+  for (MovingObstacleResult& m : *moving) {
+    m.executed = true;
+    for (const MovingObstacleTrack& t : report.moving_obstacles) {
+      if (t.name != m.name) continue;
+      m.min_distance_m = t.min_distance_m;
+      m.min_distance_t_s = t.min_distance_t_s;
+    }
+    for (const SimContact& c : report.contacts) {  // in time order
+      if (c.other != m.name || m.executed_through) continue;
+      m.executed_through = true;
+      m.first_contact_t_s = c.t_s;
+    }
+    spdlog::info(
+        "moving obstacle {}: starts at {:.2f} s, {} stop(s), {} replan(s) ({} solved), "
+        "min distance {:.3f} m at {:.2f} s: {}",
+        m.name, m.start_s, m.stops, m.replans, m.replans_solved, m.min_distance_m,
+        m.min_distance_t_s, m.outcome());
+  }
+}
+
 // The joined trajectory in the Bullet harness against the true scene (core/sim).
 TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Trajectory& joined,
                              const TrialResult& result, const RunOptions& options,
-                             const fs::path& out_dir) {
+                             const fs::path& out_dir, std::vector<MovingObstacleResult>* moving) {
   const SimSettings sim = trial_sim_settings(options);
   const ExecutionResult executed =
       execute(robot, scene, joined, execution_phases(scene, result.task, result.phases, "run"), sim,
               options.seed);
+  record_moving_obstacles(executed.report, moving);
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
   if (result.perception) count_scan_in_cycle(result.perception->scan_time_s, &execution);
@@ -559,7 +603,8 @@ class InLoopTrial final : public ExecutionLoop {
     const double perception_before = fusion.perception_s();
     const double sim_before = fusion.simulation_s();
     fusion.add_frame(
-        q, derive_seed(options_.seed, "perception.loop." + std::to_string(mapping_.frames)));
+        q, derive_seed(options_.seed, "perception.loop." + std::to_string(mapping_.frames)), {},
+        t_s);
     clear_arm(q);
     mapping_.time_s += fusion.perception_s() - perception_before;
     mapping_.sensor_sim_s += fusion.simulation_s() - sim_before;
@@ -670,12 +715,14 @@ class InLoopTrial final : public ExecutionLoop {
     update_map();
     const Trajectory rest = current_path_.resample(options_.check_dt_s);
     std::string reason;
+    std::vector<Contact> contacts;
     double invalid_at = -1.0;
     for (int i = 0; i < rest.size(); ++i) {
       if (rest.ts()(i) < phase_t) continue;
       const CollisionResult r = world_.planning().check(rest.ys().row(i).transpose(), phase.allow);
       if (!r.valid) {
         reason = r.reason;
+        contacts = r.contacts;
         invalid_at = rest.ts()(i);
         break;
       }
@@ -712,6 +759,7 @@ class InLoopTrial final : public ExecutionLoop {
     }
     ++mapping_.stops;
     mapping_.stop_time_s += stop_s;
+    const std::vector<MovingObstacleResult*> causes = stop_causes(contacts, t_s);
     spdlog::info(
         "monitor: phase {} invalid at {:.2f} s on the map of frame {} ({}): stop in "
         "{:.2f} s at t {:.2f} s and replan",
@@ -728,6 +776,11 @@ class InLoopTrial final : public ExecutionLoop {
                                     Eigen::Vector4d::Zero(), limits_, options_.seed, &path);
     ++mapping_.replans;
     mapping_.replan_time_s += record.planning_time_s;
+    for (MovingObstacleResult* m : causes) {
+      if (m->stops++ == 0) m->first_stop_t_s = t_s;
+      ++m->replans;
+      m->replans_solved += solved(record.status) ? 1 : 0;
+    }
     result_->planning_time_s += record.planning_time_s;
     record.start_q = result_->phases[current_].start_q;
     std::ostringstream why;
@@ -758,6 +811,24 @@ class InLoopTrial final : public ExecutionLoop {
     joined_.append(segment.path);
     current_path_ = phase_path;
     return segment;
+  }
+
+  // The moving obstacles a monitor stop at task time t_s is for: those a contact of the invalid
+  // configuration lies near (MovingObstacleResult::stop_margin_m), where each was at t_s.
+  std::vector<MovingObstacleResult*> stop_causes(const std::vector<Contact>& contacts,
+                                                 double t_s) const {
+    std::vector<MovingObstacleResult*> out;
+    for (MovingObstacleResult& m : result_->moving_obstacles) {
+      for (const Obstacle& o : scene_.obstacles) {
+        if (o.name != m.name) continue;
+        const Eigen::Isometry3d X_WO = obstacle_pose_at(o, t_s);
+        const bool near = std::any_of(contacts.begin(), contacts.end(), [&](const Contact& c) {
+          return !c.self && distance_to_obstacle(o, X_WO, c.p_W) <= m.stop_margin_m;
+        });
+        if (near) out.push_back(&m);
+      }
+    }
+    return out;
   }
 
   // The planning world rebuilt from the fused octree as it stands.
@@ -822,6 +893,7 @@ Trajectory run_in_loop(const Backhoe& robot, const Scene& scene, Planner& planne
                        options.seed, &loop);
   }
   InLoopMapping mapping = loop.finish(out_dir);
+  if (executed) record_moving_obstacles(executed->report, &result->moving_obstacles);
   mapping.wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cycle).count();
   if (executed && result->solved) {
@@ -869,6 +941,12 @@ std::string report_markdown(const TrialResult& r) {
           << (violated.empty() ? "none" : violated) << " |\n";
   }
   if (r.execution) table << "\n" << execution_summary_line(*r.execution) << "\n";
+  for (const MovingObstacleResult& m : r.moving_obstacles) {
+    table << "\nmoving obstacle " << m.name << " (starts at " << fixed(m.start_s, 2)
+          << " s): " << m.outcome() << ", " << m.stops << " stop(s), " << m.replans_solved << " of "
+          << m.replans << " replan(s) solved, min distance "
+          << (std::isfinite(m.min_distance_m) ? fixed(m.min_distance_m, 3) + " m" : "n/a") << "\n";
+  }
   if (r.perceived_goals) {
     table << "\ngoals perceived";
     for (const GoalAnchorResult& a : r.perceived_goals->anchors) {
@@ -965,6 +1043,7 @@ TrialSummary run_trial(const RunOptions& options) {
   // Everything that can be wrong with the input is found before anything is written.
   Scene scene = load_scene(options.scene_file);
   const PerturbationSample perturbation = perturb_scene(&scene, options.perturbation, options.seed);
+  draw_obstacle_motions(&scene, options.seed);
   const Backhoe robot = Backhoe::from_urdf_file(scene.robot.urdf_path);
   std::unique_ptr<Planner> planner = make_planner(options.planner);
   for (const auto& [name, value] : options.params) planner->params().set(name, value);
@@ -1023,6 +1102,7 @@ TrialSummary run_trial(const RunOptions& options) {
   result.perturbation = perturbation;
   // What `execute --phases result.json` needs to rebuild the executed scene exactly.
   result.perturbation_spec = perturbation_to_json(options.perturbation);
+  result.moving_obstacles = moving_obstacle_records(scene, options);
 
   Trajectory joined;
   if (result.perceived_goals && !result.perceived_goals->failure.empty()) {
@@ -1040,7 +1120,8 @@ TrialSummary run_trial(const RunOptions& options) {
     result.trajectory_file = "trajectory.csv";
   }
   if (options.execute && result.solved && !joined.empty() && options.in_loop_hz <= 0.0) {
-    result.execution = execute_trial(robot, scene, joined, result, options, out_dir);
+    result.execution =
+        execute_trial(robot, scene, joined, result, options, out_dir, &result.moving_obstacles);
   }
   if (result.execution) {
     result.executed_file = "executed.csv";

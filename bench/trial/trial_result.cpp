@@ -510,6 +510,65 @@ PlannerStatus TrialResult::status() const {
   return PlannerStatus::kExactSolution;
 }
 
+std::string MovingObstacleResult::outcome() const {
+  if (!executed) return "not_executed";
+  if (executed_through) return "executed_through";
+  if (stops == 0) return "clear";
+  return replans_solved > 0 ? "avoided" : "stopped";
+}
+
+namespace {
+
+// A moving obstacle the arm touched: the execution's contacts say so when there is an execution
+// record; an in-loop run that stopped unsolved has none, and the finding is made here.
+void moving_obstacle_findings(const TrialResult& result, std::set<TrialFailure>* modes,
+                              std::vector<std::string>* findings) {
+  for (const MovingObstacleResult& m : result.moving_obstacles) {
+    if (!m.executed_through || result.execution) continue;
+    modes->insert(TrialFailure::kCollision);
+    findings->push_back("the arm touched moving obstacle " + m.name + " at t = " +
+                        fixed(m.first_contact_t_s, 2) + " s (the run stopped unsolved)");
+  }
+}
+
+template <typename M, typename Visit>
+void moving_obstacle_fields(M& m, Visit&& visit) {
+  visit("name", m.name);
+  visit("category", m.category);
+  visit("start_s", m.start_s);
+  visit("arrival_s", m.arrival_s);
+  visit("stop_margin_m", m.stop_margin_m);
+  visit("stops", m.stops);
+  visit("replans", m.replans);
+  visit("replans_solved", m.replans_solved);
+  visit("executed", m.executed);
+  visit("executed_through", m.executed_through);
+}
+
+json moving_obstacle_to_json(const MovingObstacleResult& m) {
+  json j = json::object();
+  moving_obstacle_fields(m, Writer(&j));
+  j["first_stop_t_s"] = finite_or_null(m.first_stop_t_s);
+  j["min_distance_m"] = finite_or_null(m.min_distance_m);
+  j["min_distance_t_s"] = finite_or_null(m.min_distance_t_s);
+  j["first_contact_t_s"] = finite_or_null(m.first_contact_t_s);
+  j["outcome"] = m.outcome();
+  return j;
+}
+
+MovingObstacleResult moving_obstacle_from_json(const json& j, const std::string& where) {
+  const Reader r(j, where);
+  MovingObstacleResult m;
+  moving_obstacle_fields(m, [&r](const char* key, auto& field) { r.get(key, &field); });
+  r.get("first_stop_t_s", &m.first_stop_t_s);
+  r.get("min_distance_m", &m.min_distance_m);
+  r.get("min_distance_t_s", &m.min_distance_t_s);
+  r.get("first_contact_t_s", &m.first_contact_t_s);
+  return m;
+}
+
+}  // namespace
+
 Verdict compute_verdict(const TrialResult& result, double spill_threshold) {
   Verdict v;
   std::set<TrialFailure> modes;
@@ -519,6 +578,7 @@ Verdict compute_verdict(const TrialResult& result, double spill_threshold) {
     if (p.planned) start_s += p.duration_s;
   }
   if (result.execution) execution_findings(*result.execution, spill_threshold, &modes, &v.findings);
+  moving_obstacle_findings(result, &modes, &v.findings);
   // Perceived goals that could not be set: nothing was planned.
   const bool no_goals = result.perceived_goals && !result.perceived_goals->failure.empty();
   if (no_goals) {
@@ -661,6 +721,13 @@ json to_json(const TrialResult& t) {
     j["executed_file"] = t.executed_file;
     j["particles_file"] = t.particles_file;
   }
+  if (!t.moving_obstacles.empty()) {  // only scenes with a moving obstacle have the key
+    json list = json::array();
+    for (const MovingObstacleResult& m : t.moving_obstacles) {
+      list.push_back(moving_obstacle_to_json(m));
+    }
+    j["moving_obstacles"] = list;
+  }
   return j;
 }
 
@@ -731,6 +798,16 @@ TrialResult trial_result_from_json(const json& j, const std::string& source) {
     t.execution = trial_execution_from_json(r.at("execution"), r.where("execution"));
     r.get("executed_file", &t.executed_file);
     r.get("particles_file", &t.particles_file);
+  }
+  if (r.has("moving_obstacles")) {
+    const json& list = r.at("moving_obstacles");
+    if (!list.is_array()) {
+      throw std::invalid_argument(r.where("moving_obstacles") + ": expected an array");
+    }
+    for (size_t i = 0; i < list.size(); ++i) {
+      t.moving_obstacles.push_back(moving_obstacle_from_json(
+          list[i], r.where("moving_obstacles[" + std::to_string(i) + "]")));
+    }
   }
   t.verdict = r.has("verdict") ? verdict_from_json(r.at("verdict"), r.where("verdict"))
                                : compute_verdict(t);

@@ -203,6 +203,35 @@ struct TrialExecution {
   double wall_time_s = 0.0;  ///< not part of the report: it differs between runs
 };
 
+/// A moving scene obstacle in one trial (issue 20: a worker walking into the swing path, to test
+/// what monitoring and reactive avoidance are for): when it started, what the execution monitor
+/// did about it and how near the executed arm came. A monitor stop counts as caused by it when a
+/// contact of the invalid configuration on the map lies within `stop_margin_m` of where the
+/// obstacle was at that frame (core/scene/obstacle_motion.h: distance_to_obstacle).
+struct MovingObstacleResult {
+  std::string name, category;
+  double start_s = 0.0;    ///< its motion's start on the task clock, drawn from the trial seed [s]
+  double arrival_s = 0.0;  ///< when it stands at its path's end [s]
+  double stop_margin_m = 0.0;
+  int stops = 0;                                                     ///< monitor stops it caused
+  double first_stop_t_s = std::numeric_limits<double>::quiet_NaN();  ///< trajectory time [s]
+  int replans = 0;                                                   ///< replans from those stops
+  int replans_solved = 0;  ///< of them, with an exact solution
+  /// The Bullet run happened (as far as it went: an in-loop run whose replan failed stops there);
+  /// the fields below are measured in it.
+  bool executed = false;
+  /// Smallest distance between the simulated arm and the obstacle where it was [m] (0: contact;
+  /// core/sim's MovingObstacleTrack) and the trajectory time of it [s].
+  double min_distance_m = std::numeric_limits<double>::infinity();
+  double min_distance_t_s = std::numeric_limits<double>::quiet_NaN();
+  bool executed_through = false;  ///< the arm touched it in Bullet (a contact named after it)
+  double first_contact_t_s = std::numeric_limits<double>::quiet_NaN();
+  /// "executed_through" (a contact), "avoided" (stopped for it, replanned with a solution, no
+  /// contact), "stopped" (stopped for it, no solved replan, no contact), "clear" (never stopped
+  /// for it, no contact) or "not_executed".
+  std::string outcome() const;
+};
+
 /// Spill fraction above which a trial is flagged (a "spill" failure) by default.
 constexpr double kDefaultSpillThreshold = 0.05;
 
@@ -258,6 +287,7 @@ struct TrialResult {
   nlohmann::json perturbation_spec = nlohmann::json::object();
   std::string trajectory_file, executed_file, particles_file;  ///< names in the trial folder
   std::optional<TrialExecution> execution;
+  std::vector<MovingObstacleResult> moving_obstacles;  ///< in scene order; "moving_obstacles"
   Verdict verdict;
 
   /// The first attempted phase without an exact solution's status, else kExactSolution (also
@@ -265,7 +295,8 @@ struct TrialResult {
   PlannerStatus status() const;
 };
 
-/// The verdict of a trial from its phases and execution (see Verdict).
+/// The verdict of a trial from its phases and execution (see Verdict). An arm that touched a
+/// moving obstacle is a collision even when the run stopped unsolved (no execution record).
 Verdict compute_verdict(const TrialResult& result, double spill_threshold = kDefaultSpillThreshold);
 
 nlohmann::json to_json(const TrialResult& result);

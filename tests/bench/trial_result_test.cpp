@@ -149,6 +149,20 @@ TrialResult full_result() {
   r.execution = e;
   r.executed_file = "executed.csv";
   r.particles_file = "particles.csv";
+  MovingObstacleResult worker;
+  worker.name = "worker";
+  worker.category = "worker";
+  worker.start_s = 4.25;
+  worker.arrival_s = 6.75;
+  worker.stop_margin_m = 0.3;
+  worker.stops = 2;
+  worker.first_stop_t_s = 5.0;
+  worker.replans = 2;
+  worker.replans_solved = 1;
+  worker.executed = true;
+  worker.min_distance_m = 0.375;
+  worker.min_distance_t_s = 7.5;
+  r.moving_obstacles.push_back(worker);
   r.verdict = compute_verdict(r);
   return r;
 }
@@ -189,6 +203,48 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(b.perceived_goals->anchors[0].perceived_W, Eigen::Vector3d(7.55, 0.01, 1.18));
   EXPECT_EQ(b.perceived_goals->anchors[0].truth_W, Eigen::Vector3d(7.5, 0.0, 1.2));
   EXPECT_EQ(b.perceived_goals->warnings, a.perceived_goals->warnings);
+  ASSERT_EQ(b.moving_obstacles.size(), 1u);
+  EXPECT_EQ(b.moving_obstacles[0].name, "worker");
+  EXPECT_EQ(b.moving_obstacles[0].start_s, 4.25);
+  EXPECT_EQ(b.moving_obstacles[0].replans_solved, 1);
+  EXPECT_EQ(b.moving_obstacles[0].min_distance_m, 0.375);
+  EXPECT_TRUE(std::isnan(b.moving_obstacles[0].first_contact_t_s));  // null: no contact
+  EXPECT_EQ(j["moving_obstacles"][0]["outcome"], "avoided");
+}
+
+// What a trial records of a moving obstacle: its outcome from the monitor's stops and the
+// execution's contacts, and a collision verdict for an arm that touched it, even in a run that
+// stopped unsolved (no execution record).
+TEST(TrialResultCodec, AMovingObstaclesOutcomeAndATouchIsACollision) {
+  MovingObstacleResult m;
+  m.name = "worker";
+  EXPECT_EQ(m.outcome(), "not_executed");
+  m.executed = true;
+  EXPECT_EQ(m.outcome(), "clear");
+  m.stops = m.replans = 1;
+  EXPECT_EQ(m.outcome(), "stopped");
+  m.replans_solved = 1;
+  EXPECT_EQ(m.outcome(), "avoided");
+  m.executed_through = true;
+  m.first_contact_t_s = 6.5;
+  EXPECT_EQ(m.outcome(), "executed_through");
+  TrialResult r;
+  r.phases.push_back(planned_phase("carry", "carry", 8.0));
+  r.solved = false;
+  r.moving_obstacles.push_back(m);
+  const Verdict v = compute_verdict(r);
+  EXPECT_THAT(v.modes, ElementsAre(TrialFailure::kCollision));
+  ASSERT_FALSE(v.findings.empty());
+  EXPECT_THAT(v.findings.back(), HasSubstr("moving obstacle worker at t = 6.50 s"));
+  // With an execution record its contacts speak for it: no second finding.
+  r.execution = TrialExecution{};
+  r.execution->executed_collision = true;
+  r.execution->failure = TrialFailure::kCollision;
+  for (const std::string& f : compute_verdict(r).findings) {
+    EXPECT_THAT(f, ::testing::Not(HasSubstr("moving obstacle")));
+  }
+  // A scene without moving obstacles writes no key.
+  EXPECT_FALSE(to_json(TrialResult{}).contains("moving_obstacles"));
 }
 
 // Perceived goals that could not be set: the trial failed (no plan) with the reason first.
@@ -246,6 +302,9 @@ TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
       [](TrialResult* r) { r->perceived_goals->anchors[0].perceived_W.z() += 0.01; },
       [](TrialResult* r) { r->perceived_goals->anchors[1].error_m = 0.5; },
       [](TrialResult* r) { r->verdict.findings.pop_back(); },
+      [](TrialResult* r) { r->moving_obstacles[0].min_distance_m = 0.25; },
+      [](TrialResult* r) { r->moving_obstacles[0].stops = 0; },
+      [](TrialResult* r) { r->moving_obstacles.clear(); },
   };
   for (size_t i = 0; i < mutations.size(); ++i) {
     TrialResult r = full_result();

@@ -100,7 +100,8 @@ TEST(ShippedScenes, AllLoadAndAreComplete) {
     ASSERT_EQ(s.sensors.lasers.size(), 2u);
     EXPECT_TRUE(s.sensors.stereo.has_value());
   }
-  EXPECT_EQ(names, (std::set<std::string>{"cluttered_site", "trench_digging", "truck_loading"}));
+  EXPECT_EQ(names, (std::set<std::string>{"cluttered_site", "trench_digging", "truck_loading",
+                                          "worker_crossing"}));
 }
 
 TEST(ShippedScenes, SensorsLookForwardAndDown) {
