@@ -529,9 +529,12 @@ std::vector<MovingObstacleResult> moving_obstacle_records(const Scene& scene,
   return out;
 }
 
-// What the Bullet run measured of each moving obstacle: its nearest approach and any contact.
-void record_moving_obstacles(const ExecutionReport& report,
+// What the Bullet run measured of each moving obstacle: its nearest approach and any contact,
+// with the arm's largest joint speed then (from the executed joints: near 0, it walked into an
+// arm at rest).
+void record_moving_obstacles(const ExecutionResult& executed,
                              std::vector<MovingObstacleResult>* moving) {
+  const ExecutionReport& report = executed.report;
   for (MovingObstacleResult& m : *moving) {
     m.executed = true;
     for (const MovingObstacleTrack& t : report.moving_obstacles) {
@@ -543,6 +546,12 @@ void record_moving_obstacles(const ExecutionReport& report,
       if (c.other != m.name || m.executed_through) continue;
       m.executed_through = true;
       m.first_contact_t_s = c.t_s;
+      const Eigen::VectorXd& ts = executed.executed.ts();
+      const auto at = std::lower_bound(ts.data(), ts.data() + ts.size(), c.t_s - 1e-9);
+      if (at != ts.data() + ts.size()) {
+        m.contact_arm_speed_rad_s =
+            executed.executed.yds().row(at - ts.data()).cwiseAbs().maxCoeff();
+      }
     }
     spdlog::info(
         "moving obstacle {}: starts at {:.2f} s, {} stop(s), {} replan(s) ({} solved), "
@@ -560,7 +569,7 @@ TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Tra
   const ExecutionResult executed =
       execute(robot, scene, joined, execution_phases(scene, result.task, result.phases, "run"), sim,
               options.seed);
-  record_moving_obstacles(executed.report, moving);
+  record_moving_obstacles(executed, moving);
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
   if (result.perception) count_scan_in_cycle(result.perception->scan_time_s, &execution);
@@ -893,7 +902,7 @@ Trajectory run_in_loop(const Backhoe& robot, const Scene& scene, Planner& planne
                        options.seed, &loop);
   }
   InLoopMapping mapping = loop.finish(out_dir);
-  if (executed) record_moving_obstacles(executed->report, &result->moving_obstacles);
+  if (executed) record_moving_obstacles(*executed, &result->moving_obstacles);
   mapping.wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_cycle).count();
   if (executed && result->solved) {

@@ -552,6 +552,7 @@ json moving_obstacle_to_json(const MovingObstacleResult& m) {
   j["min_distance_m"] = finite_or_null(m.min_distance_m);
   j["min_distance_t_s"] = finite_or_null(m.min_distance_t_s);
   j["first_contact_t_s"] = finite_or_null(m.first_contact_t_s);
+  j["contact_arm_speed_rad_s"] = finite_or_null(m.contact_arm_speed_rad_s);
   j["outcome"] = m.outcome();
   return j;
 }
@@ -564,6 +565,7 @@ MovingObstacleResult moving_obstacle_from_json(const json& j, const std::string&
   r.get("min_distance_m", &m.min_distance_m);
   r.get("min_distance_t_s", &m.min_distance_t_s);
   r.get("first_contact_t_s", &m.first_contact_t_s);
+  r.get("contact_arm_speed_rad_s", &m.contact_arm_speed_rad_s);
   return m;
 }
 

@@ -226,6 +226,9 @@ struct MovingObstacleResult {
   double min_distance_t_s = std::numeric_limits<double>::quiet_NaN();
   bool executed_through = false;  ///< the arm touched it in Bullet (a contact named after it)
   double first_contact_t_s = std::numeric_limits<double>::quiet_NaN();
+  /// The arm's largest joint speed at that contact [rad/s]: near 0, the obstacle walked into an
+  /// arm at rest (a stop that came in time for the arm, not for the one walking).
+  double contact_arm_speed_rad_s = std::numeric_limits<double>::quiet_NaN();
   /// "executed_through" (a contact), "avoided" (stopped for it, replanned with a solution, no
   /// contact), "stopped" (stopped for it, no solved replan, no contact), "clear" (never stopped
   /// for it, no contact) or "not_executed".

@@ -29,6 +29,12 @@ backhoe_add_test(bench_in_loop_test SOURCES in_loop_test.cpp DEPS nlohmann_json:
 target_compile_definitions(bench_in_loop_test PRIVATE
   BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
 add_dependencies(bench_in_loop_test backhoe-bench)
+# A moving obstacle end to end: a worker walking into the swing path (issue 20).
+backhoe_add_test(bench_moving_obstacle_test SOURCES moving_obstacle_test.cpp
+                 DEPS backhoe::scene nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_moving_obstacle_test PRIVATE
+  BACKHOE_BENCH_EXE="$<TARGET_FILE:backhoe-bench>")
+add_dependencies(bench_moving_obstacle_test backhoe-bench)
 # Unwritable and full output folders: clear errors, the earlier results.db intact (issue 10).
 backhoe_add_test(bench_output_faults_test SOURCES output_faults_test.cpp DEPS SQLite::SQLite3)
 target_compile_definitions(bench_output_faults_test PRIVATE

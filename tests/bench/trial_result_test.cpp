@@ -212,6 +212,12 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(j["moving_obstacles"][0]["outcome"], "avoided");
 }
 
+MovingObstacleResult moving_obstacle_round_trip(const MovingObstacleResult& m) {
+  TrialResult r;
+  r.moving_obstacles.push_back(m);
+  return trial_result_from_json(to_json(r), "m").moving_obstacles.at(0);
+}
+
 // What a trial records of a moving obstacle: its outcome from the monitor's stops and the
 // execution's contacts, and a collision verdict for an arm that touched it, even in a run that
 // stopped unsolved (no execution record).
@@ -227,7 +233,9 @@ TEST(TrialResultCodec, AMovingObstaclesOutcomeAndATouchIsACollision) {
   EXPECT_EQ(m.outcome(), "avoided");
   m.executed_through = true;
   m.first_contact_t_s = 6.5;
+  m.contact_arm_speed_rad_s = 0.25;
   EXPECT_EQ(m.outcome(), "executed_through");
+  EXPECT_EQ(moving_obstacle_round_trip(m).contact_arm_speed_rad_s, 0.25);
   TrialResult r;
   r.phases.push_back(planned_phase("carry", "carry", 8.0));
   r.solved = false;
