@@ -3,6 +3,7 @@
 // same geometry; its false-positive rate, and the octree backend's disagreements (at depths 16,
 // 15, 14) with the exact clearance of each, are printed. Exit status 1 on any false negative.
 //   collision_crosscheck [configurations per scene = 100000] [octree depths, e.g. "16,15,14"]
+//                        [fast leaf bound, m = SphereModelOptions' default]
 // An empty depth list ("") checks the fast backend only.
 #include <algorithm>
 #include <chrono>
@@ -49,6 +50,8 @@ int main(int argc, char** argv) {
       p = *end ? end + 1 : end;
     }
   }
+  FastWorldOptions fast_options;
+  if (argc > 3) fast_options.spheres.max_leaf_m = std::atof(argv[3]);
   const Backhoe robot =
       Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
   bool ok = true;
@@ -65,7 +68,7 @@ int main(int argc, char** argv) {
       worlds.push_back(std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map, options));
       tallies.push_back({worlds.back().get(), "octree_d" + std::to_string(depth)});
     }
-    worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map));
+    worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map, fast_options));
     tallies.push_back({worlds.back().get(), "fast"});
     std::mt19937_64 rng(derive_seed(2024, std::string("collision_crosscheck/") + name));
     long collisions = 0;

@@ -71,6 +71,43 @@ struct Lines {
       (*nearest)[i] = site[p];
     }
   }
+  // The same lower envelope, for the distance to the voxel boxes: per axis the cost of an
+  // offset of d cells is max(0, |d| - 1/2)^2, which for integer d is min(f(q) (d = 0), the
+  // envelope at q - 1/2, the envelope at q + 1/2). Exact, as the centre transform is.
+  void run_box(std::vector<float>* d2, size_t first, size_t stride, int n) {
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      f[q] = (*d2)[first + q * stride];
+      if (f[q] == kInf) continue;
+      if (k < 0) {
+        k = 0;
+        v[0] = q;
+        z[0] = -kInf;
+        z[1] = kInf;
+        continue;
+      }
+      const auto cross = [&](int p) {
+        return ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p));
+      };
+      double s = cross(v[k]);
+      while (s <= z[k]) s = cross(v[--k]);
+      ++k;
+      v[k] = q;
+      z[k] = s;
+      z[k + 1] = kInf;
+    }
+    if (k < 0) return;
+    int j = 0;
+    const auto envelope = [&](double x) {
+      while (z[j + 1] < x) ++j;
+      const double d = x - v[j];
+      return d * d + f[v[j]];
+    };
+    for (int q = 0; q < n; ++q) {
+      const double below = envelope(q - 0.5), above = envelope(q + 0.5);
+      (*d2)[first + q * stride] = static_cast<float>(std::min({double(f[q]), below, above}));
+    }
+  }
 };
 
 }  // namespace
@@ -130,6 +167,20 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
   for (int iy = 0; iy < ny_; ++iy) {
     for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
   }
+  // Squared distances [cells^2] from every cell centre to the nearest occupied voxel's box.
+  std::vector<float> box2(total, kInf);
+  for (const VoxelKey& k : occupied) {
+    box2[index(k.x() - origin_key_.x(), k.y() - origin_key_.y(), k.z() - origin_key_.z())] = 0.0f;
+  }
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int iy = 0; iy < ny_; ++iy) lines.run_box(&box2, index(0, iy, iz), sx, nx_);
+  }
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run_box(&box2, index(ix, 0, iz), sy, ny_);
+  }
+  for (int iy = 0; iy < ny_; ++iy) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run_box(&box2, index(ix, iy, 0), sz, nz_);
+  }
   cnx_ = ((nx_ - 1) >> kCoarseShift) + 1;
   cny_ = ((ny_ - 1) >> kCoarseShift) + 1;
   cnz_ = ((nz_ - 1) >> kCoarseShift) + 1;
@@ -144,7 +195,9 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
       for (int ix = 0; ix < nx_; ++ix) {
         const size_t i = index(ix, iy, iz);
         const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
-        const auto v = static_cast<uint16_t>(std::floor(1000.0 * std::max(0.0, d_m - pad)));
+        const double box_m = std::min(cap_m, std::sqrt(static_cast<double>(box2[i])) * res_);
+        // Rounded down: never above the truth (box2 holds sums of quarter cells^2, exact).
+        const auto v = static_cast<uint16_t>(std::floor(1000.0 * box_m));
         values_mm_[brick_index(ix, iy, iz)] = v;
         uint16_t& c = coarse_mm_[coarse_index(ix, iy, iz)];
         c = std::min(c, v);

@@ -8,11 +8,14 @@
 /// while this checker needs a true lower bound; the separable transform is exact and ~20x faster.
 ///
 /// Grid: the occupied voxels' bounding box grown by `margin_m`, cells aligned with the map's
-/// voxels. Per cell it stores F = max(0, D - sqrt(3)/2 res) in millimetres (rounded down), D being
-/// the distance between the cell centre and the nearest occupied voxel centre, capped at
-/// `max_distance_m`. Since whatever is in an occupied voxel lies within sqrt(3)/2 res of its
-/// centre, for a point p in a cell of centre c
+/// voxels. Per cell it stores F, the exact distance between the cell centre and the nearest
+/// occupied voxel's box, in millimetres (rounded down), capped at `max_distance_m`: a second
+/// separable transform whose per-axis cost is max(0, |d| - 1/2)^2 for an offset of d cells (the
+/// lower envelope evaluated half a cell either side). Whatever is in an occupied voxel is inside
+/// its box, so for a point p in a cell of centre c (the distance is 1-Lipschitz)
 ///     distance(p, occupied content) >= F - |p - c|            (lower_bound())
+/// (A field of centre distances less sqrt(3)/2 res, the first version, was up to 0.37 res
+/// lower: 0.5 res towards a face, sqrt(3)/2 res only towards a corner.)
 /// Outside the grid the distance to the occupied voxels' bounding box is a lower bound too.
 /// sphere_free() first asks a coarse grid (4 x 4 x 4 cells per coarse cell, the minimum of the
 /// fine bound over each): 64 times smaller, it stays in cache, and it settles most spheres in
@@ -82,7 +85,7 @@ class DistanceField {
 
   /// sphere_free() with a third answer: 0 when the sphere is certainly free, 1 when it is not
   /// certainly free, 2 when moreover the cell holding the centre stores F <= near_mm, i.e. an
-  /// occupied voxel's centre lies within near_mm + sqrt(3)/2 res + 1 mm of the cell's centre.
+  /// occupied voxel's box lies within near_mm + 1 mm of the cell's centre.
   int sphere_state(float x, float y, float z, float r, uint16_t near_mm) const {
     if (values_mm_.empty()) return 0;
     const float fx = (x - origin_[0]) * inv_res_, fy = (y - origin_[1]) * inv_res_,

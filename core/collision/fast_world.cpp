@@ -135,10 +135,11 @@ struct FastWorld::Impl {
   float fk_pad = 0.0f;
   std::vector<float> centre_norm;  // |c_L| of every sphere node [m]
   // A node whose centre is inside its shape is a contact when the field stores at most this
-  // [mm] in the centre's cell: then some occupied voxel's content is within
-  // near_mm + 1 mm + 3 sqrt(3)/2 res of the centre, as close as a leaf the field rejects can be
-  // (sqrt(3)/2 max_leaf + 2 sqrt(3) res), so contacts found early are no farther than those
-  // found at the leaves.
+  // [mm] in the centre's cell: then some occupied voxel's box is within
+  // near_mm + 1 mm + sqrt(3)/2 res (the centre's offset in its cell) of the centre, with
+  // near_mm = sqrt(3)/2 max_leaf less 2 mm; a leaf the field rejects can be as far as
+  // sqrt(3)/2 max_leaf + sqrt(3) res from a box, so contacts found early are no farther than
+  // those found at the leaves.
   uint16_t near_mm = 0;
   // Certificates of configuration cells, built once: the joint-limit box of the joints that
   // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
@@ -773,7 +774,7 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
   std::stable_sort(m.env_shapes.begin(), m.env_shapes.end(),
                    [&](int a, int b) { return m.model.shapes[a].link > m.model.shapes[b].link; });
   {
-    const double near_m = std::sqrt(3.0) / 2.0 * (options.spheres.max_leaf_m + map.resolution_m);
+    const double near_m = std::sqrt(3.0) / 2.0 * options.spheres.max_leaf_m;
     m.near_mm = static_cast<uint16_t>(std::clamp(std::floor(near_m * 1000.0) - 2.0, 0.0, 60000.0));
   }
   m.build_tables();

@@ -261,6 +261,40 @@ TEST(DistanceField, IsALowerBoundAndFindsTheNearestVoxel) {
   EXPECT_GT(far, 100);  // the test reaches beyond the cap
 }
 
+// The field's value at a cell centre is the exact distance to the nearest voxel box (rounded
+// down to a millimetre), not a centre distance less a voxel bound: the bound the fast checker's
+// leaves are tested against.
+TEST(DistanceField, CellCentresHoldTheExactDistanceToTheNearestVoxelBox) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> key(-12, 12);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 60; ++i) occupied.emplace_back(key(rng), key(rng), key(rng));
+  sort_unique(&occupied);
+  DistanceFieldOptions options;
+  options.max_distance_m = 2.0;
+  const DistanceField field(occupied, kRes, options);
+  std::uniform_int_distribution<int> cell(-16, 16);
+  int below_old_bound = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const VoxelKey c(cell(rng), cell(rng), cell(rng));
+    const Eigen::Vector3d p = (c.cast<double>() + Eigen::Vector3d::Constant(0.5)) * kRes;
+    double truth = INFINITY, centre = INFINITY;
+    for (const VoxelKey& k : occupied) {
+      const Eigen::Vector3d lo = k.cast<double>() * kRes;
+      const Eigen::Vector3d q = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(kRes));
+      truth = std::min(truth, (p - q).norm());
+      centre = std::min(centre, (p - lo - Eigen::Vector3d::Constant(0.5 * kRes)).norm());
+    }
+    const double f = field.lower_bound(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                       static_cast<float>(p.z()));
+    ASSERT_LE(f, truth + 1e-5) << c.transpose();
+    ASSERT_GE(f, truth - 0.0011) << c.transpose();  // a millimetre of rounding, float offsets
+    // The old field's value there (centre distance less half a voxel diagonal) is lower.
+    if (centre - std::sqrt(3.0) / 2.0 * kRes < f - 0.01) ++below_old_bound;
+  }
+  EXPECT_GT(below_old_bound, 1000);
+}
+
 TEST(ObstacleField, FarQueriesAreAnsweredWithoutASearchAndTerrainCanBeIgnored) {
   // Flat ground (terrain) and a pole on it; the field is capped at 1 m.
   VoxelMap map;
@@ -558,12 +592,12 @@ TEST(Backends, FastConfirmedByExactAnswersAsExactWithTheSameCounts) {
 // 100,000 configurations over the shipped scenes (an equal share each), fast against exact
 // only: no false negative, and every false positive within the fast model's stated padding of
 // the exact scene. The padding follows from the construction: a leaf sphere reaches at most its
-// half diagonal sqrt(3)/2 max_leaf beyond its shape; a cell stores the distance D from its
-// centre c to the nearest occupied voxel centre less sqrt(3)/2 res (the voxel's content may be
-// anywhere in it), and a sphere at p is free when that exceeds r + |p - c|; the surface that
-// made the voxel is within sqrt(3)/2 res of its centre, so a sphere the field rejects is at most
-// 2 |p - c| + sqrt(3) res <= 2 sqrt(3) res from it; plus the field's millimetre rounding. Self
-// collision pads both shapes' leaves (sqrt(3) max_leaf).
+// half diagonal sqrt(3)/2 max_leaf beyond its shape; a cell stores the distance F from its
+// centre c to the nearest occupied voxel's box (the voxel's content may be anywhere in it), and
+// a sphere at p is free when F exceeds r + |p - c|; so a sphere the field rejects is within
+// 2 |p - c| <= sqrt(3) res of a voxel box, and the surface that made the voxel within sqrt(3) res
+// of any point of it: 2 sqrt(3) res; plus the field's millimetre rounding. Self collision pads
+// both shapes' leaves (sqrt(3) max_leaf).
 TEST(CrossCheck, HundredThousandConfigurationsFastFalsePositivesWithinThePadding) {
   const std::vector<std::string> scenes = backhoe::testing::shipped_scene_names();
   ASSERT_FALSE(scenes.empty());
