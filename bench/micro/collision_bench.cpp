@@ -20,7 +20,8 @@ namespace {
 struct Setup {
   Backhoe robot = Backhoe::from_urdf_file(std::string(BACKHOE_SCENES_DIR) + "/robots/backhoe.urdf");
   Scene scene = load_scene(std::string(BACKHOE_SCENES_DIR) + "/truck_loading.yaml");
-  std::vector<std::unique_ptr<CollisionWorld>> worlds;  // exact, octree d16, d15, d14, fast
+  // exact, octree d16, d15, d14, fast, fast with the whole-motion certificate, and with its halves
+  std::vector<std::unique_ptr<CollisionWorld>> worlds;
   std::vector<Eigen::Vector4d> configs, free_configs;
   std::vector<std::pair<Eigen::Vector4d, Eigen::Vector4d>> edges;
 
@@ -34,6 +35,12 @@ struct Setup {
       worlds.push_back(std::make_unique<OctreeWorld>(robot, scene.robot.X_WB, map, options));
     }
     worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map));
+    // Edge certificate variants of the fast checker (FastWorldOptions::certificate_pieces).
+    for (int pieces : {1, 2}) {
+      FastWorldOptions options;
+      options.certificate_pieces = pieces;
+      worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map, options));
+    }
     std::mt19937_64 rng(derive_seed(1, "collision_bench"));
     const auto sample = [&] { return random_configuration(robot, rng); };
     while (configs.size() < 4096) configs.push_back(sample());
@@ -58,7 +65,13 @@ const Setup& setup() {
   return s;
 }
 
-const char* kNames[] = {"exact_fcl_mesh", "octree_d16", "octree_d15", "octree_d14", "fast"};
+const char* kNames[] = {"exact_fcl_mesh",
+                        "octree_d16",
+                        "octree_d15",
+                        "octree_d14",
+                        "fast",
+                        "fast_whole_certificate",
+                        "fast_halves_certificate"};
 
 void BM_ConfigCheck(benchmark::State& state) {
   const Setup& s = setup();
@@ -94,7 +107,7 @@ BENCHMARK(BM_ConfigCheck)
     ->ArgsProduct({{0, 1, 2, 3, 4}, {0, 1}})
     ->ArgNames({"backend", "free"})
     ->Unit(benchmark::kNanosecond);
-BENCHMARK(BM_EdgeCheck)->DenseRange(0, 4)->ArgName("backend")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_EdgeCheck)->DenseRange(0, 6)->ArgName("backend")->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace backhoe

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -33,6 +34,11 @@ struct Tally {
   long false_negatives = 0, false_positives = 0;
   double max_fp_clearance_m = 0.0;  // exact clearance of the farthest false positive
   double seconds = 0.0;
+  // The fast checker's false positives split by cause: the voxel boxes themselves touch the robot
+  // (the map's padding, an exact fcl::OcTree check says so), else the checker's own padding; and
+  // by the part its first contact names ("self" for self collision).
+  long map_padding = 0;
+  std::map<std::string, long> by_part = {};
 };
 
 }  // namespace
@@ -70,6 +76,7 @@ int main(int argc, char** argv) {
     }
     worlds.push_back(std::make_unique<FastWorld>(robot, scene.robot.X_WB, map, fast_options));
     tallies.push_back({worlds.back().get(), "fast"});
+    const OctreeWorld voxels(robot, scene.robot.X_WB, map);  // exact against the voxel boxes
     std::mt19937_64 rng(derive_seed(2024, std::string("collision_crosscheck/") + name));
     long collisions = 0;
     double exact_seconds = 0.0;
@@ -93,6 +100,12 @@ int main(int argc, char** argv) {
         if (!v && truth) {
           ++t.false_positives;
           t.max_fp_clearance_m = std::max(t.max_fp_clearance_m, exact.clearance(q, allow));
+          if (t.label != "fast") continue;
+          t.map_padding += voxels.is_valid(q, allow) ? 0 : 1;
+          const CollisionResult r = t.world->check(q, allow);
+          ++t.by_part[r.contacts.empty()        ? std::string("none")
+                      : r.contacts.front().self ? std::string("self")
+                                                : r.contacts.front().robot_part];
         }
       }
     }
@@ -107,6 +120,12 @@ int main(int argc, char** argv) {
           t.label.c_str(), t.false_negatives, t.false_positives, 100.0 * t.false_positives / free,
           t.max_fp_clearance_m, 1e6 * t.seconds / n);
       if (t.false_negatives > 0) ok = false;
+      if (t.label != "fast" || t.false_positives == 0) continue;
+      std::printf(
+          "    of them %ld also touch the voxel boxes (map padding), %ld only the checker's;",
+          t.map_padding, t.false_positives - t.map_padding);
+      for (const auto& [part, count] : t.by_part) std::printf(" %s %ld", part.c_str(), count);
+      std::printf("\n");
     }
   }
   return ok ? 0 : 1;

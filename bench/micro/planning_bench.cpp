@@ -37,6 +37,9 @@ struct Setup {
   // The fast checker with leaves of at most 0.05 m (half the default's padding of the arm).
   std::unique_ptr<CollisionWorld> fast_fine_leaves = std::make_unique<FastWorld>(
       robot, scene.robot.X_WB, map, FastWorldOptions{SphereModelOptions{0.05}, {}});
+  // The fast checker with edge certificates over the motion and its halves (the old default).
+  std::unique_ptr<CollisionWorld> fast_certificates =
+      std::make_unique<FastWorld>(robot, scene.robot.X_WB, map, FastWorldOptions{{}, {}, 2});
   // The fast checker confirmed by the exact scene (the exact scene's answers and search).
   std::unique_ptr<CollisionWorld> fast_exact = std::make_unique<ConfirmedWorld>(
       *exact, std::make_shared<FastWorld>(robot, scene.robot.X_WB, map));
@@ -187,11 +190,13 @@ class CheckBreakdownWorld final : public CollisionWorld {
 
 const CollisionWorld& world(int backend) {
   Setup& s = setup();
-  const CollisionWorld* worlds[] = {s.exact.get(), s.octree.get(), s.fast.get(),
-                                    s.fast_fine_leaves.get(), s.fast_exact.get()};
+  const CollisionWorld* worlds[] = {s.exact.get(),      s.octree.get(),
+                                    s.fast.get(),       s.fast_fine_leaves.get(),
+                                    s.fast_exact.get(), s.fast_certificates.get()};
   return *worlds[backend];
 }
-const char* const kBackends[] = {"exact", "octree", "fast", "fast-leaf-0.05", "fast-exact"};
+const char* const kBackends[] = {"exact",          "octree",     "fast",
+                                 "fast-leaf-0.05", "fast-exact", "fast-certificates"};
 
 void BM_RRTConnect_Carry(benchmark::State& state) {
   run(state, "rrtconnect", "", world(static_cast<int>(state.range(0))));
@@ -229,7 +234,7 @@ void BM_RRTConnect_Carry_CheckBreakdown(benchmark::State& state) {
 }
 
 BENCHMARK(BM_RRTConnect_Carry)
-    ->DenseRange(0, 4)
+    ->DenseRange(0, 5)
     ->ArgName("backend")
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
@@ -241,9 +246,10 @@ BENCHMARK(BM_RRTConnect_Carry_CheckBreakdown)
     ->ArgName("backend")
     ->Unit(benchmark::kMillisecond)
     ->Iterations(20);
-// The constrained variants on exact, octree, fast and fast-exact (kBackends' indices).
+// The constrained variants on exact, octree, fast, fast-exact and fast with certificates
+// (kBackends' indices).
 void constrained_backends(benchmark::internal::Benchmark* b) {
-  b->Arg(0)->Arg(1)->Arg(2)->Arg(4)->ArgName("backend")->Unit(benchmark::kMillisecond);
+  b->Arg(0)->Arg(1)->Arg(2)->Arg(4)->Arg(5)->ArgName("backend")->Unit(benchmark::kMillisecond);
   b->Iterations(20);
 }
 BENCHMARK(BM_RRTConnectConstrained_Carry_ExactManifold)->Apply(constrained_backends);

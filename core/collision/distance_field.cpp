@@ -220,6 +220,28 @@ float DistanceField::outside_bound(float x, float y, float z) const {
   return std::sqrt(sq);
 }
 
+bool DistanceField::sphere_free_fine(float x, float y, float z, float r) const {
+  if (values_mm_.empty()) return true;
+  const float f[3] = {(x - origin_[0]) * inv_res_ - 0.5f, (y - origin_[1]) * inv_res_ - 0.5f,
+                      (z - origin_[2]) * inv_res_ - 0.5f};
+  const int n[3] = {nx_, ny_, nz_};
+  int lo[3];
+  for (int a = 0; a < 3; ++a) {
+    if (!(f[a] > -1.0f && f[a] < n[a])) return sphere_free(x, y, z, r);  // outside or at the rim
+    lo[a] = static_cast<int>(std::floor(f[a]));
+  }
+  for (int corner = 0; corner < 8; ++corner) {
+    const int i[3] = {lo[0] + (corner & 1), lo[1] + ((corner >> 1) & 1), lo[2] + (corner >> 2)};
+    if (i[0] < 0 || i[1] < 0 || i[2] < 0 || i[0] >= nx_ || i[1] >= ny_ || i[2] >= nz_) continue;
+    const float slack = 0.001f * values_mm_[brick_index(i[0], i[1], i[2])] - r;
+    if (slack <= 0.0f) continue;
+    const float dx = (f[0] - i[0]) * res_f_, dy = (f[1] - i[1]) * res_f_,
+                dz = (f[2] - i[2]) * res_f_;
+    if (slack * slack > dx * dx + dy * dy + dz * dz) return true;
+  }
+  return false;
+}
+
 PointProximity DistanceField::nearest(const Eigen::Vector3d& p_W, VoxelKey* key_out) const {
   PointProximity out;
   out.distance_m = std::numeric_limits<double>::infinity();

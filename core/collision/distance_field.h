@@ -83,6 +83,13 @@ class DistanceField {
     return slack * slack > dx * dx + dy * dy + dz * dz;
   }
 
+  /// A second chance for a sphere sphere_free() rejects: each of the 8 cell centres around the
+  /// centre (its dual cell) gives its own bound F(c_i) - |p - c_i|, and any one above r frees
+  /// the sphere. A centre on the far side of p from the surface loses little of the distance,
+  /// where the one cell holding p can lose up to 2 |p - c| (sqrt(3) res). 8 lookups: for the
+  /// leaves near a surface only.
+  bool sphere_free_fine(float x, float y, float z, float r) const;
+
   /// sphere_free() with a third answer: 0 when the sphere is certainly free, 1 when it is not
   /// certainly free, 2 when moreover the cell holding the centre stores F <= near_mm, i.e. an
   /// occupied voxel's box lies within near_mm + 1 mm of the cell's centre.

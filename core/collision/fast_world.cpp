@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -141,6 +142,9 @@ struct FastWorld::Impl {
   // sqrt(3)/2 max_leaf + sqrt(3) res from a box, so contacts found early are no farther than
   // those found at the leaves.
   uint16_t near_mm = 0;
+  int certificate_pieces = 0;  // FastWorldOptions::certificate_pieces
+  // Index into env_shapes of the shape that found the last collision (invalid_lanes()).
+  mutable std::atomic<int> last_hit{0};
   // Certificates of configuration cells, built once: the joint-limit box of the joints that
   // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
   // relative pose (those between the two links) cut into cells; a cell's bit k is set when
@@ -217,9 +221,12 @@ struct FastWorld::Impl {
     for (int k = 0; k < 3; ++k) {
       for (int l = 0; l < W; ++l) X->t[0][k][l] = X_WL0_f.t[k];
     }
+    // Every joint's sine and cosine in one pass (4 W lanes: vectorised even for W = 1).
+    float sin_q[kNumJoints][W], cos_q[kNumJoints][W];
+    sincos_lanes(&q[0][0], &sin_q[0][0], &cos_q[0][0], kNumJoints * W);
     {
-      float s[W], c[W];
-      sincos_lanes(q[0], s, c, W);
+      const float* s = sin_q[0];
+      const float* c = cos_q[0];
       for (int k = 0; k < 9; ++k) {
         for (int l = 0; l < W; ++l) {
           X->r[1][k][l] = link1_r0[k] + s[l] * link1_r1[k] + (1.0f - c[l]) * link1_r2[k];
@@ -242,8 +249,8 @@ struct FastWorld::Impl {
       float m[9][W];  // R_PJ * Rot(axis, q) = R_PJ (I + sin q K + (1 - cos q) K^2), Rodrigues
       const float* a = joint_r[i];
       if (i <= kNumJoints) {
-        float s[W], c[W];
-        sincos_lanes(q[i - 1], s, c, W);
+        const float* s = sin_q[i - 1];
+        const float* c = cos_q[i - 1];
         const float* p1 = joint_rk[i];
         const float* p2 = joint_rkk[i];
         for (int k = 0; k < 9; ++k) {
@@ -330,6 +337,14 @@ struct FastWorld::Impl {
         }
       }
       const int next = model.skip[i];
+      if (hit != 0 && next == i + 1) {
+        // A leaf: the second chance of the dual cell's 8 centres (sphere_free_fine()).
+        for (int l = 0; l < W; ++l) {
+          if (((hit >> l) & 1u) && f.sphere_free_fine(wx[l], wy[l], wz[l], radius)) {
+            hit &= ~(1u << l);
+          }
+        }
+      }
       if (hit == 0) {
         i = next;
       } else if (next == i + 1) {
@@ -517,16 +532,27 @@ struct FastWorld::Impl {
       for (int l = 0; l < W; ++l) lanes |= ((cell_bits[table][l] >> bit) & 1u) << l;
       return lanes;
     };
-    for (int s : env_shapes) {
+    // The shape that last found a collision first (a move-to-front hint, learnt from the
+    // checks: consecutive checks of a planner are close), then the others in their order. The
+    // answer does not depend on the order, only the time to the first hit.
+    const int num_env = static_cast<int>(env_shapes.size());
+    const int first = std::min(last_hit.load(std::memory_order_relaxed), num_env - 1);
+    for (int k = -1; k < num_env; ++k) {
+      if (k == first) continue;
+      const int s = env_shapes[k < 0 ? first : k];
       Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
       if (!tables.empty()) lanes &= ~cleared(shape_table[s], shape_bit[s]);
       if (lanes == 0) continue;
       const Mask digging = dig & lanes;
+      Mask hit = 0;
       if (bucket[s] && obstacles && digging != 0) {
-        if (const Mask hit = shape_hits<W>(X, s, *obstacles, digging)) return hit;
-        if ((lanes & ~digging) == 0) continue;
-        if (const Mask hit = shape_hits<W>(X, s, *all, lanes & ~digging)) return hit;
-      } else if (const Mask hit = shape_hits<W>(X, s, *all, lanes)) {
+        hit = shape_hits<W>(X, s, *obstacles, digging);
+        if (hit == 0 && (lanes & ~digging) != 0) hit = shape_hits<W>(X, s, *all, lanes & ~digging);
+      } else {
+        hit = shape_hits<W>(X, s, *all, lanes);
+      }
+      if (hit != 0) {
+        if (k >= 0) last_hit.store(k, std::memory_order_relaxed);
         return hit;
       }
     }
@@ -679,6 +705,12 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
     : CollisionWorld(robot, X_WB), impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.robot = &robot;
+  if (options.certificate_pieces < 0) {
+    throw std::invalid_argument("FastWorld: certificate_pieces " +
+                                std::to_string(options.certificate_pieces) +
+                                ", expected 0 (none) or more");
+  }
+  m.certificate_pieces = options.certificate_pieces;
   m.model = make_sphere_model(robot.collision_shapes(), options.spheres);
   m.all = std::make_shared<const DistanceField>(map.occupied, map.resolution_m, options.field);
   m.field_options = options.field;
@@ -988,7 +1020,8 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
   shape_open.assign(static_cast<size_t>(num_shapes), 0);
   for (int s : m.env_shapes) shape_open[s] = 1;
   pair_open.assign(static_cast<size_t>(num_pairs), 1);
-  m.certify_motion(q0, q1, allow, shape_open.data(), pair_open.data());
+  if (m.certificate_pieces > 0)
+    m.certify_motion(q0, q1, allow, shape_open.data(), pair_open.data());
   int pieces = 1;
   const auto any_open = [&](int k) {
     return std::any_of(shape_open.begin() + k * num_shapes,
@@ -997,8 +1030,7 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
                        [](char c) { return c; });
   };
   bool open = any_open(0);
-  constexpr int kMaxPieces = 2;  // halves; quarters cost more certificates than they save
-  while (open && 2 * pieces <= kMaxPieces && 4 * pieces <= segments) {
+  while (open && 2 * pieces <= m.certificate_pieces && 4 * pieces <= segments) {
     next_shape.resize(static_cast<size_t>(2 * pieces * num_shapes));
     next_pair.resize(static_cast<size_t>(2 * pieces * num_pairs));
     open = false;

@@ -23,10 +23,17 @@
 /// configurations of an edge are close, so the walk costs little more than for one.
 ///
 /// Conservative by construction: every shape's volume is inside its leaves, every voxel's
-/// content inside the field's bound, so a configuration FclSceneWorld finds in collision (on the
-/// geometry the map was made from) is never reported free. The padding (leaf half diagonal,
-/// the field's voxel bound) costs false positives near surfaces. clearance() is a lower bound
-/// that saturates at DistanceFieldOptions::max_distance_m.
+/// content inside its box, whose distance the field bounds from below, so a configuration
+/// FclSceneWorld finds in collision (on the geometry the map was made from) is never reported
+/// free. A leaf the one-cell test rejects gets a second chance from the 8 cell centres around
+/// it (DistanceField::sphere_free_fine()). The padding (leaf half diagonal, the centre's offset
+/// in its cell) costs false positives near surfaces; on the shipped scenes about two thirds of
+/// the remaining false positives are the map's own (the voxel boxes touch the robot, the meshes
+/// do not: collision_crosscheck splits them). clearance() is a lower bound that saturates at
+/// DistanceFieldOptions::max_distance_m.
+///
+/// The shape that found the last collision is tested first (a move-to-front hint; the answer
+/// does not depend on the order).
 ///
 /// Dig allowance: the bucket's spheres are tested against a second field built without the
 /// map's terrain-labelled voxels (VoxelMap::terrain); contacts name "terrain" or "map".
@@ -43,6 +50,12 @@ namespace backhoe {
 struct FastWorldOptions {
   SphereModelOptions spheres;
   DistanceFieldOptions field;
+  /// Edge certificates: 0 none (every configuration checked), 1 the whole motion, 2 the whole
+  /// motion then its halves, 4 then quarters... (a power of two; pieces keep 4 configurations).
+  /// Off by default: since the field is tighter (exact box distances) they cost more than they
+  /// save on the carry's RRTConnect (0.65 against 0.84 ms median CPU, same checks) and on 0.2 rad
+  /// edges (3.45 against 4.34 us, bench/micro planning_bench and collision_bench).
+  int certificate_pieces = 0;
 };
 
 class FastWorld final : public CollisionWorld {

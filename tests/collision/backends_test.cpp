@@ -64,11 +64,15 @@ struct Backends {
   std::unique_ptr<FclSceneWorld> exact;
   std::unique_ptr<OctreeWorld> octree;
   std::unique_ptr<FastWorld> fast;
+  std::unique_ptr<FastWorld> certified;  // with edge certificates (whole motion and halves)
   Backends(const Eigen::Isometry3d& X_WB, const std::vector<TriangleMesh>& meshes) {
     const VoxelMap map = oracle_voxel_map(meshes, kRes);
     exact = std::make_unique<FclSceneWorld>(robot(), X_WB, meshes);
     octree = std::make_unique<OctreeWorld>(robot(), X_WB, map);
     fast = std::make_unique<FastWorld>(robot(), X_WB, map);
+    FastWorldOptions options;
+    options.certificate_pieces = 2;
+    certified = std::make_unique<FastWorld>(robot(), X_WB, map, options);
   }
   std::vector<const CollisionWorld*> all() const { return {exact.get(), octree.get(), fast.get()}; }
 };
@@ -293,6 +297,41 @@ TEST(DistanceField, CellCentresHoldTheExactDistanceToTheNearestVoxelBox) {
     if (centre - std::sqrt(3.0) / 2.0 * kRes < f - 0.01) ++below_old_bound;
   }
   EXPECT_GT(below_old_bound, 1000);
+}
+
+// The dual cell's second chance (sphere_free_fine) never frees a sphere that reaches a voxel
+// box, and frees spheres near surfaces that the one-cell test rejects.
+TEST(DistanceField, SecondChanceOfTheDualCellIsConservativeAndTighter) {
+  std::mt19937_64 rng(13);
+  std::uniform_int_distribution<int> key(-12, 12);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 80; ++i) occupied.emplace_back(key(rng), key(rng), key(rng));
+  sort_unique(&occupied);
+  const DistanceField field(occupied, kRes);
+  std::uniform_real_distribution<double> coord(-1.6, 1.6), radius(0.0, 0.3);
+  int freed_more = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const Eigen::Vector3d p(coord(rng), coord(rng), coord(rng));
+    const float r = static_cast<float>(radius(rng));
+    double truth = INFINITY;
+    for (const VoxelKey& k : occupied) {
+      const Eigen::Vector3d lo = k.cast<double>() * kRes;
+      const Eigen::Vector3d q = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(kRes));
+      truth = std::min(truth, (p - q).norm());
+    }
+    const float x = static_cast<float>(p.x()), y = static_cast<float>(p.y()),
+                z = static_cast<float>(p.z());
+    const bool fine = field.sphere_free_fine(x, y, z, r);
+    if (fine) {
+      ASSERT_GT(truth, r - 1e-5) << p.transpose() << " r " << r;
+    }
+    if (field.sphere_free(x, y, z, r)) {
+      EXPECT_TRUE(fine) << p.transpose() << " r " << r;
+    } else if (fine) {
+      ++freed_more;
+    }
+  }
+  EXPECT_GT(freed_more, 50);
 }
 
 TEST(ObstacleField, FarQueriesAreAnsweredWithoutASearchAndTerrainCanBeIgnored) {
@@ -713,7 +752,7 @@ TEST(Backends, FastEdgeCertificatesHaveNoFalseNegatives) {
       if (!robot().within_limits(q1)) continue;
       ++tested;
       const double res = 0.01;
-      const bool fast = b.fast->is_motion_valid(q0, q1, res);
+      const bool fast = b.certified->is_motion_valid(q0, q1, res);
       valid += fast;
       if (fast) {
         ASSERT_TRUE(b.exact->is_motion_valid(q0, q1, res))
@@ -798,6 +837,15 @@ TEST(Backends, BadInput) {
                 ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
     EXPECT_THAT([&] { OctreeWorld w(robot(), Eigen::Isometry3d::Identity(), map); },
                 ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+  }
+  {
+    VoxelMap map;
+    map.occupied = {VoxelKey(0, 0, 0)};
+    FastWorldOptions options;
+    options.certificate_pieces = -1;
+    EXPECT_THAT(
+        [&] { FastWorld w(robot(), Eigen::Isometry3d::Identity(), map, options); },
+        ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("certificate_pieces -1")));
   }
   // An empty map: only self collision remains.
   const VoxelMap empty;
