@@ -71,6 +71,43 @@ struct Lines {
       (*nearest)[i] = site[p];
     }
   }
+  // The same lower envelope, for the distance to the voxel boxes: per axis the cost of an
+  // offset of d cells is max(0, |d| - 1/2)^2, which for integer d is min(f(q) (d = 0), the
+  // envelope at q - 1/2, the envelope at q + 1/2). Exact, as the centre transform is.
+  void run_box(std::vector<float>* d2, size_t first, size_t stride, int n) {
+    int k = -1;
+    for (int q = 0; q < n; ++q) {
+      f[q] = (*d2)[first + q * stride];
+      if (f[q] == kInf) continue;
+      if (k < 0) {
+        k = 0;
+        v[0] = q;
+        z[0] = -kInf;
+        z[1] = kInf;
+        continue;
+      }
+      const auto cross = [&](int p) {
+        return ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p));
+      };
+      double s = cross(v[k]);
+      while (s <= z[k]) s = cross(v[--k]);
+      ++k;
+      v[k] = q;
+      z[k] = s;
+      z[k + 1] = kInf;
+    }
+    if (k < 0) return;
+    int j = 0;
+    const auto envelope = [&](double x) {
+      while (z[j + 1] < x) ++j;
+      const double d = x - v[j];
+      return d * d + f[v[j]];
+    };
+    for (int q = 0; q < n; ++q) {
+      const double below = envelope(q - 0.5), above = envelope(q + 0.5);
+      (*d2)[first + q * stride] = static_cast<float>(std::min({double(f[q]), below, above}));
+    }
+  }
 };
 
 }  // namespace
@@ -130,6 +167,20 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
   for (int iy = 0; iy < ny_; ++iy) {
     for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
   }
+  // Squared distances [cells^2] from every cell centre to the nearest occupied voxel's box.
+  std::vector<float> box2(total, kInf);
+  for (const VoxelKey& k : occupied) {
+    box2[index(k.x() - origin_key_.x(), k.y() - origin_key_.y(), k.z() - origin_key_.z())] = 0.0f;
+  }
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int iy = 0; iy < ny_; ++iy) lines.run_box(&box2, index(0, iy, iz), sx, nx_);
+  }
+  for (int iz = 0; iz < nz_; ++iz) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run_box(&box2, index(ix, 0, iz), sy, ny_);
+  }
+  for (int iy = 0; iy < ny_; ++iy) {
+    for (int ix = 0; ix < nx_; ++ix) lines.run_box(&box2, index(ix, iy, 0), sz, nz_);
+  }
   cnx_ = ((nx_ - 1) >> kCoarseShift) + 1;
   cny_ = ((ny_ - 1) >> kCoarseShift) + 1;
   cnz_ = ((nz_ - 1) >> kCoarseShift) + 1;
@@ -144,7 +195,9 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
       for (int ix = 0; ix < nx_; ++ix) {
         const size_t i = index(ix, iy, iz);
         const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
-        const auto v = static_cast<uint16_t>(std::floor(1000.0 * std::max(0.0, d_m - pad)));
+        const double box_m = std::min(cap_m, std::sqrt(static_cast<double>(box2[i])) * res_);
+        // Rounded down: never above the truth (box2 holds sums of quarter cells^2, exact).
+        const auto v = static_cast<uint16_t>(std::floor(1000.0 * box_m));
         values_mm_[brick_index(ix, iy, iz)] = v;
         uint16_t& c = coarse_mm_[coarse_index(ix, iy, iz)];
         c = std::min(c, v);
@@ -165,6 +218,28 @@ float DistanceField::outside_bound(float x, float y, float z) const {
     sq += d * d;
   }
   return std::sqrt(sq);
+}
+
+bool DistanceField::sphere_free_fine(float x, float y, float z, float r) const {
+  if (values_mm_.empty()) return true;
+  const float f[3] = {(x - origin_[0]) * inv_res_ - 0.5f, (y - origin_[1]) * inv_res_ - 0.5f,
+                      (z - origin_[2]) * inv_res_ - 0.5f};
+  const int n[3] = {nx_, ny_, nz_};
+  int lo[3];
+  for (int a = 0; a < 3; ++a) {
+    if (!(f[a] > -1.0f && f[a] < n[a])) return sphere_free(x, y, z, r);  // outside or at the rim
+    lo[a] = static_cast<int>(std::floor(f[a]));
+  }
+  for (int corner = 0; corner < 8; ++corner) {
+    const int i[3] = {lo[0] + (corner & 1), lo[1] + ((corner >> 1) & 1), lo[2] + (corner >> 2)};
+    if (i[0] < 0 || i[1] < 0 || i[2] < 0 || i[0] >= nx_ || i[1] >= ny_ || i[2] >= nz_) continue;
+    const float slack = 0.001f * values_mm_[brick_index(i[0], i[1], i[2])] - r;
+    if (slack <= 0.0f) continue;
+    const float dx = (f[0] - i[0]) * res_f_, dy = (f[1] - i[1]) * res_f_,
+                dz = (f[2] - i[2]) * res_f_;
+    if (slack * slack > dx * dx + dy * dy + dz * dz) return true;
+  }
+  return false;
 }
 
 PointProximity DistanceField::nearest(const Eigen::Vector3d& p_W, VoxelKey* key_out) const {

@@ -64,11 +64,15 @@ struct Backends {
   std::unique_ptr<FclSceneWorld> exact;
   std::unique_ptr<OctreeWorld> octree;
   std::unique_ptr<FastWorld> fast;
+  std::unique_ptr<FastWorld> certified;  // with edge certificates (whole motion and halves)
   Backends(const Eigen::Isometry3d& X_WB, const std::vector<TriangleMesh>& meshes) {
     const VoxelMap map = oracle_voxel_map(meshes, kRes);
     exact = std::make_unique<FclSceneWorld>(robot(), X_WB, meshes);
     octree = std::make_unique<OctreeWorld>(robot(), X_WB, map);
     fast = std::make_unique<FastWorld>(robot(), X_WB, map);
+    FastWorldOptions options;
+    options.certificate_pieces = 2;
+    certified = std::make_unique<FastWorld>(robot(), X_WB, map, options);
   }
   std::vector<const CollisionWorld*> all() const { return {exact.get(), octree.get(), fast.get()}; }
 };
@@ -259,6 +263,75 @@ TEST(DistanceField, IsALowerBoundAndFindsTheNearestVoxel) {
   // The transform picks the nearest voxel by centre; its box is within a voxel of the truth.
   EXPECT_LE(worst_nearest_error, std::sqrt(3.0) * kRes);
   EXPECT_GT(far, 100);  // the test reaches beyond the cap
+}
+
+// The field's value at a cell centre is the exact distance to the nearest voxel box (rounded
+// down to a millimetre), not a centre distance less a voxel bound: the bound the fast checker's
+// leaves are tested against.
+TEST(DistanceField, CellCentresHoldTheExactDistanceToTheNearestVoxelBox) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> key(-12, 12);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 60; ++i) occupied.emplace_back(key(rng), key(rng), key(rng));
+  sort_unique(&occupied);
+  DistanceFieldOptions options;
+  options.max_distance_m = 2.0;
+  const DistanceField field(occupied, kRes, options);
+  std::uniform_int_distribution<int> cell(-16, 16);
+  int below_old_bound = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const VoxelKey c(cell(rng), cell(rng), cell(rng));
+    const Eigen::Vector3d p = (c.cast<double>() + Eigen::Vector3d::Constant(0.5)) * kRes;
+    double truth = INFINITY, centre = INFINITY;
+    for (const VoxelKey& k : occupied) {
+      const Eigen::Vector3d lo = k.cast<double>() * kRes;
+      const Eigen::Vector3d q = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(kRes));
+      truth = std::min(truth, (p - q).norm());
+      centre = std::min(centre, (p - lo - Eigen::Vector3d::Constant(0.5 * kRes)).norm());
+    }
+    const double f = field.lower_bound(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                       static_cast<float>(p.z()));
+    ASSERT_LE(f, truth + 1e-5) << c.transpose();
+    ASSERT_GE(f, truth - 0.0011) << c.transpose();  // a millimetre of rounding, float offsets
+    // The old field's value there (centre distance less half a voxel diagonal) is lower.
+    if (centre - std::sqrt(3.0) / 2.0 * kRes < f - 0.01) ++below_old_bound;
+  }
+  EXPECT_GT(below_old_bound, 1000);
+}
+
+// The dual cell's second chance (sphere_free_fine) never frees a sphere that reaches a voxel
+// box, and frees spheres near surfaces that the one-cell test rejects.
+TEST(DistanceField, SecondChanceOfTheDualCellIsConservativeAndTighter) {
+  std::mt19937_64 rng(13);
+  std::uniform_int_distribution<int> key(-12, 12);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 80; ++i) occupied.emplace_back(key(rng), key(rng), key(rng));
+  sort_unique(&occupied);
+  const DistanceField field(occupied, kRes);
+  std::uniform_real_distribution<double> coord(-1.6, 1.6), radius(0.0, 0.3);
+  int freed_more = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const Eigen::Vector3d p(coord(rng), coord(rng), coord(rng));
+    const float r = static_cast<float>(radius(rng));
+    double truth = INFINITY;
+    for (const VoxelKey& k : occupied) {
+      const Eigen::Vector3d lo = k.cast<double>() * kRes;
+      const Eigen::Vector3d q = p.cwiseMax(lo).cwiseMin(lo + Eigen::Vector3d::Constant(kRes));
+      truth = std::min(truth, (p - q).norm());
+    }
+    const float x = static_cast<float>(p.x()), y = static_cast<float>(p.y()),
+                z = static_cast<float>(p.z());
+    const bool fine = field.sphere_free_fine(x, y, z, r);
+    if (fine) {
+      ASSERT_GT(truth, r - 1e-5) << p.transpose() << " r " << r;
+    }
+    if (field.sphere_free(x, y, z, r)) {
+      EXPECT_TRUE(fine) << p.transpose() << " r " << r;
+    } else if (fine) {
+      ++freed_more;
+    }
+  }
+  EXPECT_GT(freed_more, 50);
 }
 
 TEST(ObstacleField, FarQueriesAreAnsweredWithoutASearchAndTerrainCanBeIgnored) {
@@ -558,12 +631,12 @@ TEST(Backends, FastConfirmedByExactAnswersAsExactWithTheSameCounts) {
 // 100,000 configurations over the shipped scenes (an equal share each), fast against exact
 // only: no false negative, and every false positive within the fast model's stated padding of
 // the exact scene. The padding follows from the construction: a leaf sphere reaches at most its
-// half diagonal sqrt(3)/2 max_leaf beyond its shape; a cell stores the distance D from its
-// centre c to the nearest occupied voxel centre less sqrt(3)/2 res (the voxel's content may be
-// anywhere in it), and a sphere at p is free when that exceeds r + |p - c|; the surface that
-// made the voxel is within sqrt(3)/2 res of its centre, so a sphere the field rejects is at most
-// 2 |p - c| + sqrt(3) res <= 2 sqrt(3) res from it; plus the field's millimetre rounding. Self
-// collision pads both shapes' leaves (sqrt(3) max_leaf).
+// half diagonal sqrt(3)/2 max_leaf beyond its shape; a cell stores the distance F from its
+// centre c to the nearest occupied voxel's box (the voxel's content may be anywhere in it), and
+// a sphere at p is free when F exceeds r + |p - c|; so a sphere the field rejects is within
+// 2 |p - c| <= sqrt(3) res of a voxel box, and the surface that made the voxel within sqrt(3) res
+// of any point of it: 2 sqrt(3) res; plus the field's millimetre rounding. Self collision pads
+// both shapes' leaves (sqrt(3) max_leaf).
 TEST(CrossCheck, HundredThousandConfigurationsFastFalsePositivesWithinThePadding) {
   const std::vector<std::string> scenes = backhoe::testing::shipped_scene_names();
   ASSERT_FALSE(scenes.empty());
@@ -679,7 +752,7 @@ TEST(Backends, FastEdgeCertificatesHaveNoFalseNegatives) {
       if (!robot().within_limits(q1)) continue;
       ++tested;
       const double res = 0.01;
-      const bool fast = b.fast->is_motion_valid(q0, q1, res);
+      const bool fast = b.certified->is_motion_valid(q0, q1, res);
       valid += fast;
       if (fast) {
         ASSERT_TRUE(b.exact->is_motion_valid(q0, q1, res))
@@ -764,6 +837,15 @@ TEST(Backends, BadInput) {
                 ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
     EXPECT_THAT([&] { OctreeWorld w(robot(), Eigen::Isometry3d::Identity(), map); },
                 ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("resolution")));
+  }
+  {
+    VoxelMap map;
+    map.occupied = {VoxelKey(0, 0, 0)};
+    FastWorldOptions options;
+    options.certificate_pieces = -1;
+    EXPECT_THAT(
+        [&] { FastWorld w(robot(), Eigen::Isometry3d::Identity(), map, options); },
+        ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("certificate_pieces -1")));
   }
   // An empty map: only self collision remains.
   const VoxelMap empty;
