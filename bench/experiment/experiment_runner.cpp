@@ -27,6 +27,7 @@
 #include <thread>
 
 #include "bench/experiment/eta.h"
+#include "bench/experiment/stage_timing.h"
 #include "bench/results/experiment_identity.h"
 #include "bench/results/results_writer.h"
 #include "bench/trial/perturbation_json.h"
@@ -171,6 +172,7 @@ TrialOutcome outcome_of(int status, const rusage& usage, bool killed_for_time, d
   const double cpu_s = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
                        1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
   o.wall_s = wall_s;
+  o.cpu_s = cpu_s;
   o.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;
   const bool has_result = fs::is_regular_file(dir / "result.json");
   if (killed_for_time) {
@@ -324,6 +326,7 @@ void write_status_json(const fs::path& dir, const TrialOutcome& o, const json& e
             {"exit_code", o.exit_code},
             {"signal", o.signal},
             {"wall_s", o.wall_s},
+            {"cpu_s", o.cpu_s},
             {"max_rss_mb", o.max_rss_mb},
             {"message", o.message},
             {"external_signal", o.external_signal}};
@@ -657,7 +660,7 @@ int run_experiment(const ExperimentSpec& spec, const RunnerOptions& options, std
   out << (interrupted ? "interrupted" : "finished") << " after " << duration_text(elapsed) << ": "
       << pool.done() << " trials run now, " << pool.failures() << " did not end ok; "
       << summary.trials << " finished trials in " << root.string() << "\n"
-      << summary.text;
+      << summary.text << stage_timing_text(stage_timing(trials_dir));
   if (interrupted) {
     out << "resume with the same command; finished trials are kept\n";
     return interrupted_by == SIGTERM ? kExperimentSigterm : kExperimentSigint;

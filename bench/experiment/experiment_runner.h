@@ -54,6 +54,7 @@ struct TrialOutcome {
   int exit_code = 0;
   int signal = 0;
   double wall_s = 0.0;
+  double cpu_s = 0.0;  ///< the process's user + system CPU time [s] (rusage)
   double max_rss_mb = 0.0;
   std::string message;           ///< the last lines of the child's stderr when it did not end "ok"
   bool external_signal = false;  ///< ended by a signal from outside (is_external_signal)

@@ -291,6 +291,67 @@ void BM_SoilCycleAgainstBaselines(benchmark::State& state) {
 }
 BENCHMARK(BM_SoilCycleAgainstBaselines)->Unit(benchmark::kSecond)->Iterations(1);
 
+// A setting against the defaults, both in one iteration on the whole dig -> carry -> dump ->
+// return cycle with soil (and, A >= 10, the same cycle filled). A % 10: 1 solver iterations 4,
+// 2 solver iterations 3, 3 without the clearance samples' lower-bound skip, 4 solver iterations
+// 5. Counters: cpu_ratio (the setting's execution CPU over the defaults'), the execution stages
+// of both (ExecutionProfile), and each scored metric's change (setting - default).
+void BM_SettingAgainstDefault(benchmark::State& state) {
+  const int variant = static_cast<int>(state.range(0)) % 10;
+  const bool filled = state.range(0) >= 10;
+  const Cycle cycle = truck_loading_cycle(!filled);
+  SimSettings base;
+  if (!filled) base.soil.start = SoilStart::kSoil;
+  SimSettings other = base;
+  if (variant == 1) other.solver_iterations = 4;
+  if (variant == 2) other.solver_iterations = 3;
+  if (variant == 3) other.skip_bounded_clearance = false;
+  if (variant == 4) other.solver_iterations = 5;
+  ExecutionResult a, b;
+  for (auto _ : state) {
+    a = execute(robot(), scene(), cycle.trajectory, cycle.phases, base, 1);
+    b = execute(robot(), scene(), cycle.trajectory, cycle.phases, other, 1);
+  }
+  const ExecutionReport &ra = a.report, &rb = b.report;
+  state.counters["cpu_default_s"] = a.profile.execution_s();
+  state.counters["cpu_setting_s"] = b.profile.execution_s();
+  state.counters["cpu_ratio"] = b.profile.execution_s() / a.profile.execution_s();
+  state.counters["physics_default_s"] = a.profile.physics_s;
+  state.counters["physics_setting_s"] = b.profile.physics_s;
+  state.counters["clearance_default_s"] = a.profile.clearance_s;
+  state.counters["clearance_setting_s"] = b.profile.clearance_s;
+  state.counters["control_s"] = a.profile.control_s;
+  state.counters["soil_s"] = a.profile.soil_s;
+  state.counters["particles_s"] = a.profile.particles_s;
+  state.counters["contacts_s"] = a.profile.contacts_s;
+  state.counters["setup_s"] = a.profile.setup_s;
+  state.counters["clearance_queries"] = a.profile.clearance_queries;
+  state.counters["clearance_skipped"] = a.profile.clearance_skipped;
+  state.counters["real_time_factor"] = ra.simulated_time_s / a.profile.execution_s();
+  const auto nan_as_zero = [](double v) { return std::isfinite(v) ? v : 0.0; };
+  state.counters["d_fill_factor"] = nan_as_zero(rb.fill_factor) - nan_as_zero(ra.fill_factor);
+  state.counters["d_delivered"] = rb.delivered_fraction - ra.delivered_fraction;
+  state.counters["d_spill"] = rb.spill_fraction - ra.spill_fraction;
+  state.counters["d_tracking_max_rad"] = rb.tracking_max_rad - ra.tracking_max_rad;
+  state.counters["d_max_tilt_rad"] = rb.max_tilt_violation_rad - ra.max_tilt_violation_rad;
+  state.counters["d_min_clearance_m"] = rb.min_clearance_m - ra.min_clearance_m;
+  state.counters["d_cycle_s"] = rb.cycle_time_s - ra.cycle_time_s;
+  state.counters["d_energy_rel"] = rb.energy_j / ra.energy_j - 1.0;
+  state.counters["d_contacts"] =
+      static_cast<double>(rb.contacts.size()) - static_cast<double>(ra.contacts.size());
+  state.counters["same_failure"] = ra.failure == rb.failure ? 1.0 : 0.0;
+}
+BENCHMARK(BM_SettingAgainstDefault)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(3)
+    ->Arg(4)
+    ->Arg(11)
+    ->Arg(12)
+    ->Arg(13)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
+
 }  // namespace
 
 BENCHMARK_MAIN();

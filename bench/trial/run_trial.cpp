@@ -520,7 +520,9 @@ TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Tra
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
   if (result.perception) count_scan_in_cycle(result.perception->scan_time_s, &execution);
-  spdlog::info("{} ({:.1f} s wall)", execution_summary_line(execution), executed.wall_time_s);
+  spdlog::info("{} ({:.1f} s wall, {:.1f} s CPU, real-time factor {:.1f})",
+               execution_summary_line(execution), executed.wall_time_s, execution.cpu_time_s,
+               execution.real_time_factor);
   return execution;
 }
 

@@ -127,6 +127,19 @@ TrialExecution trial_execution(const ExecutionResult& result, const SimSettings&
   e.solver_iterations = settings.solver_iterations;
   e.hydraulics = settings.hydraulics.enabled;
   e.wall_time_s = result.wall_time_s;
+  const ExecutionProfile& p = result.profile;
+  e.cpu_time_s = p.execution_s();
+  e.real_time_factor = e.cpu_time_s > 0.0 ? report.simulated_time_s / e.cpu_time_s : 0.0;
+  e.cpu_profile_s = {{"setup", p.setup_s},
+                     {"physics", p.physics_s},
+                     {"soil", p.soil_s},
+                     {"control", p.control_s},
+                     {"contacts", p.contacts_s},
+                     {"clearance", p.clearance_s},
+                     {"particles", p.particles_s},
+                     {"loop", p.loop_s},
+                     {"clearance_queries", p.clearance_queries},
+                     {"clearance_skipped", p.clearance_skipped}};
   return e;
 }
 

@@ -576,6 +576,9 @@ void execution_fields(E& e, Visit&& visit) {
   visit("solver_iterations", e.solver_iterations);
   visit("hydraulics", e.hydraulics);
   visit("wall_time_s", e.wall_time_s);
+  visit("cpu_time_s", e.cpu_time_s);
+  visit("real_time_factor", e.real_time_factor);
+  visit("cpu_profile_s", e.cpu_profile_s);
 }
 
 json to_json(const TrialExecution& e) {

@@ -201,6 +201,14 @@ struct TrialExecution {
   int solver_iterations = 0;
   bool hydraulics = false;
   double wall_time_s = 0.0;  ///< not part of the report: it differs between runs
+  /// Thread CPU time of the execution [s] (perception and planning in the loop not included),
+  /// and the real-time factor: simulated_time_s over it. Like wall_time_s, not part of the report.
+  double cpu_time_s = 0.0;
+  double real_time_factor = 0.0;
+  /// That CPU time by stage [s] (core/sim's ExecutionProfile: "setup", "physics", "soil",
+  /// "control", "contacts", "clearance", "particles", "loop"), and the clearance samples computed
+  /// with FCL and skipped by their lower bound ("clearance_queries", "clearance_skipped").
+  std::map<std::string, double> cpu_profile_s;
 };
 
 /// Spill fraction above which a trial is flagged (a "spill" failure) by default.

@@ -1,5 +1,7 @@
 // The execution loop: references from the trajectory, one PID per joint, the physics step, and
 // the measurements of the ExecutionReport. Bullet stays inside SimWorld (sim_world.cpp).
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -29,7 +31,55 @@ double band_violation(const ExecutionPhase& phase, double psi) {
   return std::max(0.0, std::abs(wrap_angle(psi - ref)) - tol);
 }
 
+// Adds the thread CPU time of its scope to *total_s.
+class CpuScope {
+ public:
+  explicit CpuScope(double* total_s) : total_s_(total_s), t0_(thread_cpu_seconds()) {}
+  ~CpuScope() { *total_s_ += thread_cpu_seconds() - t0_; }
+  CpuScope(const CpuScope&) = delete;
+  CpuScope& operator=(const CpuScope&) = delete;
+
+ private:
+  double* total_s_;
+  double t0_;
+};
+
 }  // namespace
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// The distance to the joint's origin, chained through the joint origins further out; a point
+// moves at most sum_j |dq_j| reach(j) along the straight joint-space path between two
+// configurations, so at most that between them.
+Eigen::Vector4d joint_reach_bounds(const Backhoe& robot) {
+  const Eigen::Vector4d zero = Eigen::Vector4d::Zero();
+  const LinkPoses X0 = robot.forward_kinematics(zero);
+  // Joint j's origin is the origin of the frame of link j + 1 (URDF: the child frame).
+  std::array<double, kNumLinks> own{};  // farthest shape point of link k from its joint origin
+  for (const LinkShape& shape : robot.collision_shapes()) {
+    const int k = static_cast<int>(shape.link);
+    if (k < 1 || k > kNumJoints) continue;
+    own[k] = std::max(own[k], shape.X_LS.translation().norm() + bounding_radius(shape));
+  }
+  Eigen::Vector4d reach = Eigen::Vector4d::Zero();
+  double outer = 0.0;  // bound for joint j + 1
+  for (int j = kNumJoints - 1; j >= 0; --j) {
+    Eigen::Vector4d q = zero;
+    q(j) = 0.1;
+    const Eigen::Vector3d o = X0[j + 1].translation();
+    if ((robot.forward_kinematics(q)[j + 1].translation() - o).norm() > 1e-9) {
+      return Eigen::Vector4d::Constant(std::numeric_limits<double>::infinity());
+    }
+    const double to_next = j + 1 < kNumJoints ? (X0[j + 2].translation() - o).norm() + outer : 0.0;
+    reach(j) = std::max(own[j + 1], to_next);
+    outer = reach(j);
+  }
+  return reach;
+}
 
 JointController::JointController(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
                                  const SimSettings& settings, const Eigen::Vector4d& effort,
@@ -105,8 +155,10 @@ class ExecutionRun {
  public:
   ExecutionRun(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
-               uint64_t seed, std::chrono::steady_clock::time_point wall_start, ExecutionLoop* loop)
+               uint64_t seed, std::chrono::steady_clock::time_point wall_start, double cpu_start_s,
+               ExecutionLoop* loop)
       : wall_start_(wall_start),
+        cpu_start_s_(cpu_start_s),
         loop_(loop),
         robot_(robot),
         settings_(settings),
@@ -133,6 +185,7 @@ class ExecutionRun {
     next_record_t_ = ref_.start_time();
     next_clearance_t_ = ref_.start_time();
     next_frame_t_ = ref_.start_time();
+    profile_.setup_s = thread_cpu_seconds() - cpu_start_s_;
   }
 
   ExecutionResult run() {
@@ -149,6 +202,10 @@ class ExecutionRun {
     result_.executed = executed_trajectory();
     result_.wall_time_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start_).count();
+    profile_.physics_s -= world_.soil_cpu_s();  // timed inside the step
+    profile_.soil_s = world_.soil_cpu_s();
+    profile_.total_s = thread_cpu_seconds() - cpu_start_s_;
+    result_.profile = profile_;
     return std::move(result_);
   }
 
@@ -196,7 +253,11 @@ class ExecutionRun {
   /// The loop's next segment appended to the reference, its phase timed from it; false when the
   /// reference is complete.
   bool extend_reference(double t) {
-    std::optional<ExecutionLoop::Segment> next = loop_->next_segment(t, world_.q(), world_.qd());
+    std::optional<ExecutionLoop::Segment> next;
+    {
+      const CpuScope timed(&profile_.loop_s);
+      next = loop_->next_segment(t, world_.q(), world_.qd());
+    }
     if (!next || next->path.empty()) return false;
     if (next->phase >= phases_.size()) {  // a broken caller: no such phase
       std::fprintf(stderr, "execute: the loop's segment names phase %zu of %zu\n", next->phase,
@@ -243,10 +304,17 @@ class ExecutionRun {
   void step_arm(const Eigen::Vector4d& qr, const Eigen::Vector4d& qdr, const Eigen::Vector4d& qddr,
                 double t_traj, bool measure) {
     const Eigen::Vector4d q = world_.q(), qd = world_.qd();
-    const Eigen::Vector4d tau = controller_.update(qr, qdr, q, qd, dt_, qddr);
+    Eigen::Vector4d tau;
+    {
+      const CpuScope timed(&profile_.control_s);
+      tau = controller_.update(qr, qdr, q, qd, dt_, qddr);
+    }
     const Eigen::Vector4d applied =
         tau.cwiseMax(-world_.effort_limits()).cwiseMin(world_.effort_limits());
-    world_.step(applied);  // SimWorld adds the joint damping
+    {
+      const CpuScope timed(&profile_.physics_s);
+      world_.step(applied);  // SimWorld adds the joint damping
+    }
     if (!measure) return;
     const Eigen::Vector4d q1 = world_.q(), qd1 = world_.qd();
     measure_tracking(applied, qr, q1, qd1, t_traj);
@@ -284,6 +352,7 @@ class ExecutionRun {
   /// Contacts of the arm with the scene, one record per episode of a (link, body) pair; an
   /// episode ends when the pair has been apart for kContactGap_s (contacts flicker).
   void record_contacts(const ExecutionPhase& phase, double t_traj) {
+    const CpuScope timed(&profile_.contacts_s);
     constexpr double kContactGap_s = 0.25;
     for (const SimWorld::LinkContact& c : world_.arm_contacts()) {
       if (c.link == static_cast<int>(LinkId::kBucket) && c.other == "terrain" &&
@@ -309,19 +378,42 @@ class ExecutionRun {
     }
   }
 
+  /// The clearance every clearance_period_s. A sample that cannot lower the minimum is skipped:
+  /// the clearance at qc is at least that of the last computed sample less twice the farthest
+  /// any arm point moved since (joint_reach_bounds; twice for the self pairs, both of whose
+  /// links move), so when that bound is above the minimum so far the minimum stays as it is.
+  /// The scene is static (the bound counts the arm's motion only).
   void sample_clearance(const ExecutionPhase& phase, const Eigen::Vector4d& q1, double t_traj) {
     if (t_traj + 1e-12 < next_clearance_t_) return;
+    const CpuScope timed(&profile_.clearance_s);
+    next_clearance_t_ += settings_.clearance_period_s;
     ContactAllowance allow;
     allow.bucket_terrain = phase.bucket_terrain_allowed;
     Eigen::Vector4d qc = q1;
     for (int j = 0; j < kNumJoints; ++j) {
       qc(j) = std::clamp(qc(j), robot_.limits()[j].lower_rad, robot_.limits()[j].upper_rad);
     }
-    report_.min_clearance_m = std::min(report_.min_clearance_m, exact_.clearance(qc, allow));
-    next_clearance_t_ += settings_.clearance_period_s;
+    // FCL's distances are exact to far below this [m]; the margin keeps a skipped sample's value
+    // above the minimum even so.
+    constexpr double kBoundMargin_m = 1e-3;
+    if (last_clearance_ && last_clearance_allow_ == allow.bucket_terrain) {
+      const double moved = 2.0 * (qc - last_clearance_q_).cwiseAbs().dot(reach_);
+      if (last_clearance_m_ - moved > report_.min_clearance_m + kBoundMargin_m) {
+        ++profile_.clearance_skipped;
+        return;
+      }
+    }
+    const double d = exact_.clearance(qc, allow);
+    ++profile_.clearance_queries;
+    report_.min_clearance_m = std::min(report_.min_clearance_m, d);
+    last_clearance_ = settings_.skip_bounded_clearance && std::isfinite(d);
+    last_clearance_m_ = d;
+    last_clearance_q_ = qc;
+    last_clearance_allow_ = allow.bucket_terrain;
   }
 
   void classify(double t_traj) {
+    const CpuScope timed(&profile_.particles_s);
     const std::vector<Eigen::Vector3d> p = world_.particle_positions();
     // Cut soil made into particles since the last step: not scored (yet).
     if (p.size() > state_.size()) {
@@ -345,6 +437,7 @@ class ExecutionRun {
 
   /// Dig runs record the cut soil left on the ground only in full frames (end of the dig, final).
   void record_particles(double t_traj, bool full = true) {
+    const CpuScope timed(&profile_.particles_s);
     ParticleFrame frame;
     frame.t_s = t_traj;
     const std::vector<Eigen::Vector3d> p = world_.particle_positions();
@@ -435,8 +528,12 @@ class ExecutionRun {
       step_arm(q_ref_, qd_ref_, qdd_ref_, t + dt_, true);
       if (frame_period > 0.0 && k < traj_steps && t + dt_ + 1e-12 >= next_frame_t_) {
         next_frame_t_ += frame_period;
-        if (std::optional<ExecutionLoop::Segment> replanned =
-                loop_->on_frame(t + dt_, world_.q(), world_.qd())) {
+        std::optional<ExecutionLoop::Segment> replanned;
+        {
+          const CpuScope timed(&profile_.loop_s);
+          replanned = loop_->on_frame(t + dt_, world_.q(), world_.qd());
+        }
+        if (replanned) {
           replace_reference(t + dt_, std::move(*replanned));
           traj_steps = static_cast<int64_t>(std::ceil(ref_.duration() / dt_));
           growing = loop_ != nullptr;
@@ -570,6 +667,7 @@ class ExecutionRun {
   }
 
   std::chrono::steady_clock::time_point wall_start_;
+  double cpu_start_s_;
   ExecutionLoop* loop_;
   const Backhoe& robot_;
   const SimSettings& settings_;
@@ -584,6 +682,7 @@ class ExecutionRun {
   SimWorld world_;
   double struck_m3_;
   FclSceneWorld exact_;
+  const Eigen::Vector4d reach_ = joint_reach_bounds(robot_);
   JointController controller_;
   const ExecutionPhase* first_loaded_ = nullptr;
   double dump_start_ = std::numeric_limits<double>::infinity();
@@ -605,6 +704,13 @@ class ExecutionRun {
   std::map<std::pair<int, std::string>, std::pair<size_t, double>> open_contacts_;
   Eigen::Vector4d saturated_steps_ = Eigen::Vector4d::Zero();
   int64_t measured_steps_ = 0;
+  ExecutionProfile profile_;
+  /// The last computed clearance sample: whether there is one to bound from, its value [m], its
+  /// configuration and whether the bucket could touch the terrain in it.
+  bool last_clearance_ = false;
+  double last_clearance_m_ = 0.0;
+  Eigen::Vector4d last_clearance_q_ = Eigen::Vector4d::Zero();
+  bool last_clearance_allow_ = false;
   bool scored_ = false;  ///< dig runs: the scoop has been counted
   bool filled_ = false;
   double fill_m3_ = 0.0;  ///< filled runs: the bulk volume in the bucket after settling
@@ -616,7 +722,10 @@ ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajecto
                         const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
                         uint64_t seed, ExecutionLoop* loop) {
   const auto wall_start = std::chrono::steady_clock::now();
-  return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start, loop).run();
+  const double cpu_start = thread_cpu_seconds();
+  return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start, cpu_start,
+                      loop)
+      .run();
 }
 
 }  // namespace backhoe

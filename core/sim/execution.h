@@ -142,6 +142,9 @@ struct SimSettings {
   /// Minimum clearance (FCL distance on the true scene at the simulated joints) is measured every
   /// this many seconds of simulated time [s]; these queries are ~1/3 of a cycle's CPU time.
   double clearance_period_s = 0.1;
+  /// Skip a clearance sample when a lower bound on it (the last computed sample less the farthest
+  /// the arm moved since) is above the minimum so far: the minimum is the same, for less CPU.
+  bool skip_bounded_clearance = true;
   SoilSettings soil;
   ControllerSettings control;
   HydraulicSettings hydraulics;
@@ -253,6 +256,24 @@ struct ParticleFrame {
 enum class ParticleState : uint8_t { kInBucket = 0, kSpilled = 1, kDelivered = 2, kPile = 3 };
 const char* to_string(ParticleState state);
 
+/// Where one execute() call's CPU time went [s of the calling thread's CPU time]. Not part of the
+/// report: it differs between runs and machines.
+struct ExecutionProfile {
+  double setup_s = 0.0;       ///< the Bullet world and the exact scene for the clearance
+  double physics_s = 0.0;     ///< Bullet's stepping (soil_s not included)
+  double soil_s = 0.0;        ///< dig phases: cutting resistance, terrain cut, particle spawning
+  double control_s = 0.0;     ///< the joint controller (feedforward, PID, actuator)
+  double contacts_s = 0.0;    ///< arm contacts from Bullet's manifolds, contact episodes
+  double clearance_s = 0.0;   ///< the FCL clearance samples
+  double particles_s = 0.0;   ///< classifying and recording the particles
+  double loop_s = 0.0;        ///< ExecutionLoop callbacks (perception and planning in the loop)
+  double total_s = 0.0;       ///< the whole call, loop_s included
+  int clearance_queries = 0;  ///< clearance samples computed with FCL
+  int clearance_skipped = 0;  ///< samples whose lower bound could not lower the minimum
+  /// The execution alone: total_s less loop_s [s of CPU time].
+  double execution_s() const { return total_s - loop_s; }
+};
+
 struct ExecutionResult {
   ExecutionReport report;
   Trajectory executed;  ///< joint space, one sample per step (q, qd; qdd by differences)
@@ -260,7 +281,17 @@ struct ExecutionResult {
   /// Dig runs: the terrain heightfield at the end, the cuts made (empty otherwise).
   Heightfield terrain;
   double wall_time_s = 0.0;  ///< not part of the report: it differs between runs
+  ExecutionProfile profile;  ///< not part of the report either
 };
+
+/// CPU time of the calling thread [s] (CLOCK_THREAD_CPUTIME_ID).
+double thread_cpu_seconds();
+
+/// Per joint j: an upper bound [m] on the distance from joint j's axis of any point of the
+/// collision shapes of the links it moves, whatever the configuration, so that no shape point
+/// moves farther than sum_j |qb_j - qa_j| * bound_j between configurations qa and qb. Infinite
+/// when a joint's child frame does not lie on its axis (the bound is then not derived).
+Eigen::Vector4d joint_reach_bounds(const Backhoe& robot);
 
 /// Inertia about each joint axis at q with the distal joints locked [kg m^2], from the URDF
 /// inertials, plus a point `payload_kg` at the bucket's centre of mass.
@@ -426,6 +457,8 @@ class SimWorld {
     double depth_m = 0.0;
   };
   std::vector<LinkContact> arm_contacts() const;
+  /// Thread CPU time spent in step() on the soil (cutting resistance, cut, particles) [s].
+  double soil_cpu_s() const;
   /// Torque limits [N m] and joint viscous damping [N m s / rad] from the URDF.
   const Eigen::Vector4d& effort_limits() const;
   const Eigen::Vector4d& joint_damping() const;

@@ -120,6 +120,7 @@ struct SimWorld::Impl {
   std::string first_cut_site;
   double cutting_force = 0.0, peak_cutting_force = 0.0;
   uint64_t jitter_seed = 0;
+  double soil_cpu_s = 0.0;  // thread CPU time of the soil's part of step()
 
   void add_particle(const Eigen::Vector3d& p_W, double mass, double volume_m3,
                     const Eigen::Vector3d& v_W = Eigen::Vector3d::Zero()) {
@@ -863,14 +864,21 @@ void SimWorld::step(const Eigen::Vector4d& tau) {
     applied(j) = t;
   }
   w.cutting_force = 0.0;
-  if (w.soil_run && w.cutting) w.apply_cutting_resistance(applied);
+  const bool cutting = w.soil_run && w.cutting;
+  double t0 = cutting ? thread_cpu_seconds() : 0.0;
+  if (cutting) w.apply_cutting_resistance(applied);
+  if (cutting) w.soil_cpu_s += thread_cpu_seconds() - t0;
   w.world.stepSimulation(static_cast<btScalar>(w.settings.time_step_s), 0);
   w.time_s += w.settings.time_step_s;
-  if (w.soil_run && w.cutting) {
+  if (cutting) {
+    t0 = thread_cpu_seconds();
     w.cut_terrain();
     w.spawn_cut_particles();
+    w.soil_cpu_s += thread_cpu_seconds() - t0;
   }
 }
+
+double SimWorld::soil_cpu_s() const { return impl_->soil_cpu_s; }
 
 void SimWorld::set_soil_cutting(bool enabled) { impl_->cutting = enabled; }
 double SimWorld::cut_volume_m3() const { return impl_->cut_volume; }

@@ -60,7 +60,7 @@ target_compile_definitions(bench_input_attacks_test PRIVATE
 add_dependencies(bench_input_attacks_test backhoe-bench)
 # The experiment file's planning budget and the runner's time-left estimate (issue 21).
 backhoe_add_test(bench_budget_eta_test SOURCES budget_eta_test.cpp
-  DEPS backhoe::bench_experiment_runner backhoe::bench_experiment)
+  DEPS backhoe::bench_experiment_runner backhoe::bench_experiment backhoe::bench_trial)
 # Planner Arena's own server code and OMPL's own log parser on a fresh small result folder
 # (issue 19): the fixture runs tests/data/experiments/plannerarena.yaml (two trials, seconds).
 set(plannerarena_out "${CMAKE_CURRENT_BINARY_DIR}/plannerarena_results")

@@ -18,6 +18,8 @@
 
 #include "bench/experiment/eta.h"
 #include "bench/experiment/experiment_spec.h"
+#include "bench/experiment/stage_timing.h"
+#include "bench/trial/trial_result.h"
 
 namespace fs = std::filesystem;
 
@@ -328,6 +330,45 @@ TEST(ExperimentEta, UnknownBeforeTheFirstTrialAndZeroAtTheEnd) {
   EXPECT_TRUE(std::isnan(eta.left_s(10.0)));
   for (const TrialSpec& t : s.trials) eta.finished(t, s.duration_s[t.index]);
   EXPECT_DOUBLE_EQ(eta.left_s(1000.0), 0.0);
+}
+
+// The runner's per-stage line (issue 21) from the trial folders: status.json's process CPU time,
+// result.json's planning, perception and execution stages; the rest is what none of them timed.
+TEST_F(ExperimentBudget, StageTimingAddsUpTheTrialFolders) {
+  const auto trial = [&](const std::string& name, double cpu_s, bool executed) {
+    const fs::path d = dir_ / "trials" / name;
+    fs::create_directories(d);
+    TrialResult r;
+    r.planning_time_s = 1.0;
+    r.setup_time_s = 0.25;
+    if (executed) {
+      TrialExecution e;
+      e.cpu_time_s = 2.0;
+      e.simulated_time_s = 20.0;
+      e.cpu_profile_s = {{"physics", 1.5}, {"clearance", 0.5}, {"clearance_queries", 200}};
+      r.execution = e;
+    }
+    write_trial_result(d.string(), r);
+    if (cpu_s >= 0) std::ofstream(d / "status.json") << nlohmann::json{{"cpu_s", cpu_s}}.dump();
+  };
+  trial("a", 4.0, true);
+  trial("b", 2.0, false);
+  trial("running", -1.0, true);  // no status.json yet: not counted
+  const StageTiming t = stage_timing(dir_ / "trials");
+  EXPECT_EQ(t.trials, 2u);
+  EXPECT_EQ(t.executed, 1u);
+  EXPECT_DOUBLE_EQ(t.cpu_s, 6.0);
+  EXPECT_DOUBLE_EQ(t.planning_s, 2.0);
+  EXPECT_DOUBLE_EQ(t.execution_s, 2.0);
+  EXPECT_DOUBLE_EQ(t.execution_stages.at("physics"), 1.5);
+  EXPECT_EQ(t.execution_stages.count("clearance_queries"), 0u);  // a count, not seconds
+  const std::string text = stage_timing_text(t);
+  EXPECT_THAT(text, HasSubstr("CPU per trial (mean of 2): 3.00 s; planning 1.00 s"));
+  // 6 - 2 planning - 0.5 setup - 2 execution, over 2 trials.
+  EXPECT_THAT(text, HasSubstr("validation, writing) 0.75 s"));
+  EXPECT_THAT(text, HasSubstr("real-time factor 10.0"));
+  EXPECT_THAT(text, HasSubstr("physics 1.50 s"));
+  EXPECT_EQ(stage_timing_text(stage_timing(dir_ / "none")), "");
 }
 
 }  // namespace

@@ -48,10 +48,12 @@ bool is_wall_clock_key(const std::string& key) {
   // Planner properties in OMPL's naming that are timings: "simplification time REAL",
   // "roadmap construction time REAL", "query time REAL".
   if (key.size() > 10 && key.compare(key.size() - 10, 10, " time REAL") == 0) return true;
-  // summary.json: the median planning time of a group, and the experiment's start date.
+  // summary.json: the median planning time of a group, and the experiment's start date; the
+  // execution's CPU time, its real-time factor and its CPU time by stage (result.json).
   return key == "planning_time_s" || key == "setup_time_s" || key == "time_s" ||
          key == "wall_time_s" || key == "median_time_s" || key == "median_setup_s" ||
-         key == "started_at";
+         key == "started_at" || key == "cpu_time_s" || key == "real_time_factor" ||
+         key == "cpu_profile_s";
 }
 
 // A column of results.db's runs table that holds a wall-clock figure or a resource measurement

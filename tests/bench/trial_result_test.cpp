@@ -146,6 +146,9 @@ TrialResult full_result() {
   e.solver_iterations = 50;
   e.hydraulics = true;
   e.wall_time_s = 3.25;
+  e.cpu_time_s = 1.5;
+  e.real_time_factor = 10.0;
+  e.cpu_profile_s = {{"physics", 1.0}, {"clearance", 0.25}, {"clearance_queries", 150}};
   r.execution = e;
   r.executed_file = "executed.csv";
   r.particles_file = "particles.csv";
@@ -171,6 +174,8 @@ TEST(TrialResultCodec, EveryFieldRoundTrips) {
   EXPECT_EQ(b.execution->tilt_violation_integral_rad_s, 0.45);
   EXPECT_EQ(b.execution->delivered_volume_m3, 0.375);
   EXPECT_EQ(b.execution->contacts.at(0).p_W, Eigen::Vector3d(4, 1, 1.2));
+  EXPECT_EQ(b.execution->real_time_factor, 10.0);
+  EXPECT_EQ(b.execution->cpu_profile_s, a.execution->cpu_profile_s);
   EXPECT_EQ(b.perturbation, a.perturbation);
   ASSERT_TRUE(b.perception.has_value());
   EXPECT_EQ(b.perception->warnings, a.perception->warnings);
@@ -238,6 +243,8 @@ TEST(TrialResultCodec, AMutatedFieldChangesTheEncoding) {
       [](TrialResult* r) { r->execution->tilt_violation_integral_rad_s += 1e-9; },
       [](TrialResult* r) { r->execution->left_volume_m3 += 1; },
       [](TrialResult* r) { r->execution->peak_torque_ratio(3) = 0.0; },
+      [](TrialResult* r) { r->execution->cpu_profile_s["physics"] += 0.5; },
+      [](TrialResult* r) { r->execution->cpu_time_s = 0.0; },
       [](TrialResult* r) { r->perception->robot_leak_voxels = 0; },
       [](TrialResult* r) { r->perception->in_loop->phases[0].recall += 0.125; },
       [](TrialResult* r) { r->perception->in_loop->stops += 1; },

@@ -126,7 +126,10 @@ TEST(ExecuteCommand, RepeatsTheInRunExecutionOfATrialExactly) {
   nlohmann::json repeated = nlohmann::json::parse(in);
   nlohmann::json in_run = result["execution"];
   for (nlohmann::json* j : {&repeated, &in_run}) {
-    for (const char* key : {"wall_time_s", "scene", "trajectory"}) j->erase(key);
+    for (const char* key : {"wall_time_s", "cpu_time_s", "real_time_factor", "cpu_profile_s",
+                            "scene", "trajectory"}) {
+      j->erase(key);
+    }
   }
   EXPECT_EQ(repeated, in_run) << "repeated " << repeated.dump(1) << "\nin run " << in_run.dump(1);
   // The unperturbed scene is not the trial's: named, nothing written.

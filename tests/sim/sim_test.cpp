@@ -609,6 +609,88 @@ TEST(Execute, SameSeedSameReport) {
   EXPECT_EQ(a.steps, b.steps);
 }
 
+// The clearance samples' skip (issue 21) rests on this bound: no collision-shape point moves
+// farther than sum_j |dq_j| bound_j between two configurations.
+TEST(JointReachBounds, NoShapePointMovesFartherThanTheBound) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Eigen::Vector4d bound = joint_reach_bounds(robot);
+  ASSERT_TRUE(bound.allFinite()) << bound.transpose();
+  EXPECT_GT(bound(0), 5.0);  // the swing moves the whole arm, metres from its axis
+  EXPECT_GE(bound(0), bound(1));
+  uint64_t state = 21;
+  const auto uniform = [&state]() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  const auto random_q = [&]() {
+    Eigen::Vector4d q;
+    for (int j = 0; j < kNumJoints; ++j) {
+      const JointLimits& l = robot.limits()[j];
+      q(j) = l.lower_rad + uniform() * (l.upper_rad - l.lower_rad);
+    }
+    return q;
+  };
+  double tightest = 0.0;  // the largest displacement over its bound seen
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Vector4d qa = random_q();
+    // Near pairs (one sample apart) and far ones.
+    const Eigen::Vector4d qb = trial % 2 ? random_q() : Eigen::Vector4d(qa + 0.05 * random_q());
+    const LinkPoses Xa = robot.forward_kinematics(qa), Xb = robot.forward_kinematics(qb);
+    const double allowed = (qb - qa).cwiseAbs().dot(bound);
+    for (const LinkShape& shape : robot.collision_shapes()) {
+      if (shape.type != LinkShape::Type::kBox) continue;
+      const int k = static_cast<int>(shape.link);
+      for (int c = 0; c < 8; ++c) {
+        const Eigen::Vector3d corner_S(((c & 1) ? 0.5 : -0.5) * shape.size.x(),
+                                       ((c & 2) ? 0.5 : -0.5) * shape.size.y(),
+                                       ((c & 4) ? 0.5 : -0.5) * shape.size.z());
+        const Eigen::Vector3d p_L = shape.X_LS * corner_S;
+        const double moved = (Xb[k] * p_L - Xa[k] * p_L).norm();
+        EXPECT_LE(moved, allowed + 1e-9) << shape.name << " corner " << c;
+        if (allowed > 0) tightest = std::max(tightest, moved / allowed);
+      }
+    }
+  }
+  EXPECT_GT(tightest, 0.3) << "the bound is far looser than it needs to be";
+}
+
+// Skipping the clearance samples that cannot lower the minimum leaves every result as it is;
+// the profile accounts for the execution's CPU time and the samples.
+TEST(Execute, SkippedClearanceSamplesLeaveTheReportAsItIs) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  // Towards the truck (it stands at swing -90 deg) and back: the clearance falls, then rises.
+  const Trajectory traj =
+      moves({deg(0, 30, 90, 30), deg(-60, 35, 85, 25), deg(0, 30, 90, 30)}, {3.0, 3.0});
+  SimSettings every;
+  every.skip_bounded_clearance = false;
+  const ExecutionResult a = execute(robot, scene, traj, {}, every, 12);
+  const ExecutionResult b = execute(robot, scene, traj, {}, SimSettings{}, 12);
+  ASSERT_TRUE(std::isfinite(a.report.min_clearance_m));
+  EXPECT_EQ(a.report.min_clearance_m, b.report.min_clearance_m);
+  EXPECT_EQ(a.report.spill_fraction, b.report.spill_fraction);
+  EXPECT_EQ(a.report.tracking_max_rad, b.report.tracking_max_rad);
+  EXPECT_EQ(a.report.energy_j, b.report.energy_j);
+  EXPECT_EQ(a.report.steps, b.report.steps);
+  EXPECT_EQ(a.profile.clearance_skipped, 0);
+  EXPECT_GT(b.profile.clearance_skipped, 0);
+  EXPECT_EQ(a.profile.clearance_queries, b.profile.clearance_queries + b.profile.clearance_skipped);
+  // One sample per 0.1 s of the measured steps (trajectory and settling).
+  EXPECT_NEAR(a.profile.clearance_queries, b.report.cycle_time_s / 0.1, 2.0);
+  for (const ExecutionResult* r : {&a, &b}) {
+    const ExecutionProfile& p = r->profile;
+    EXPECT_GT(p.physics_s, 0.0);
+    EXPECT_GT(p.clearance_s, 0.0);
+    EXPECT_GT(p.setup_s, 0.0);
+    EXPECT_EQ(p.loop_s, 0.0);
+    EXPECT_EQ(p.soil_s, 0.0);  // a filled run cuts nothing
+    const double stages = p.setup_s + p.physics_s + p.soil_s + p.control_s + p.contacts_s +
+                          p.clearance_s + p.particles_s;
+    EXPECT_LE(stages, p.total_s + 1e-6);
+    EXPECT_GT(stages, 0.5 * p.total_s);  // the stages are most of it
+  }
+}
+
 // Hands over the segments after the first one at a time and records the frames it is given.
 class SegmentFeed final : public ExecutionLoop {
  public:
