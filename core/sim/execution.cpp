@@ -379,10 +379,11 @@ class ExecutionRun {
   }
 
   /// The clearance every clearance_period_s. A sample that cannot lower the minimum is skipped:
-  /// the clearance at qc is at least that of the last computed sample less twice the farthest
-  /// any arm point moved since (joint_reach_bounds; twice for the self pairs, both of whose
-  /// links move), so when that bound is above the minimum so far the minimum stays as it is.
-  /// The scene is static (the bound counts the arm's motion only).
+  /// the clearance at qc is at least that of the last computed sample less the farthest any arm
+  /// point moved since (joint_reach_bounds). That holds for the self pairs too: their distance
+  /// is the same seen from the proximal link, against which the distal one moves by the joints
+  /// between them alone. So when the bound is above the minimum so far the minimum stays as it
+  /// is. The scene is static (the bound counts the arm's motion only).
   void sample_clearance(const ExecutionPhase& phase, const Eigen::Vector4d& q1, double t_traj) {
     if (t_traj + 1e-12 < next_clearance_t_) return;
     const CpuScope timed(&profile_.clearance_s);
@@ -397,7 +398,7 @@ class ExecutionRun {
     // above the minimum even so.
     constexpr double kBoundMargin_m = 1e-3;
     if (last_clearance_ && last_clearance_allow_ == allow.bucket_terrain) {
-      const double moved = 2.0 * (qc - last_clearance_q_).cwiseAbs().dot(reach_);
+      const double moved = (qc - last_clearance_q_).cwiseAbs().dot(reach_);
       if (last_clearance_m_ - moved > report_.min_clearance_m + kBoundMargin_m) {
         ++profile_.clearance_skipped;
         return;
