@@ -35,13 +35,11 @@ struct Lines {
   std::vector<int> v;
   std::vector<int32_t> site;
   explicit Lines(int n) : f(n), z(n + 1), v(n), site(n) {}
-  void run(std::vector<float>* d2, std::vector<int32_t>* nearest, size_t first, size_t stride,
-           int n) {
+  // The lower envelope of the parabolas f[q] + (x - q)^2 of the finite f (v, z); returns its
+  // last index, -1 when no f is finite.
+  int lower_envelope(int n) {
     int k = -1;
     for (int q = 0; q < n; ++q) {
-      const size_t i = first + q * stride;
-      f[q] = (*d2)[i];
-      site[q] = (*nearest)[i];
       if (f[q] == kInf) continue;
       if (k < 0) {
         k = 0;
@@ -61,7 +59,16 @@ struct Lines {
       z[k] = s;
       z[k + 1] = kInf;
     }
-    if (k < 0) return;  // no site on this line: everything stays infinite
+    return k;
+  }
+  void run(std::vector<float>* d2, std::vector<int32_t>* nearest, size_t first, size_t stride,
+           int n) {
+    for (int q = 0; q < n; ++q) {
+      const size_t i = first + q * stride;
+      f[q] = (*d2)[i];
+      site[q] = (*nearest)[i];
+    }
+    if (lower_envelope(n) < 0) return;  // no site on this line: everything stays infinite
     int j = 0;
     for (int q = 0; q < n; ++q) {
       while (z[j + 1] < q) ++j;
@@ -75,28 +82,8 @@ struct Lines {
   // offset of d cells is max(0, |d| - 1/2)^2, which for integer d is min(f(q) (d = 0), the
   // envelope at q - 1/2, the envelope at q + 1/2). Exact, as the centre transform is.
   void run_box(std::vector<float>* d2, size_t first, size_t stride, int n) {
-    int k = -1;
-    for (int q = 0; q < n; ++q) {
-      f[q] = (*d2)[first + q * stride];
-      if (f[q] == kInf) continue;
-      if (k < 0) {
-        k = 0;
-        v[0] = q;
-        z[0] = -kInf;
-        z[1] = kInf;
-        continue;
-      }
-      const auto cross = [&](int p) {
-        return ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p));
-      };
-      double s = cross(v[k]);
-      while (s <= z[k]) s = cross(v[--k]);
-      ++k;
-      v[k] = q;
-      z[k] = s;
-      z[k + 1] = kInf;
-    }
-    if (k < 0) return;
+    for (int q = 0; q < n; ++q) f[q] = (*d2)[first + q * stride];
+    if (lower_envelope(n) < 0) return;
     int j = 0;
     const auto envelope = [&](double x) {
       while (z[j + 1] < x) ++j;
