@@ -49,6 +49,15 @@ class ExperimentBudget : public ::testing::Test {
                         << budget_line << "\n";
     return load_experiment(file.string(), BACKHOE_SCENES_DIR);
   }
+  // The error load() throws for the file with `line`, or "no error".
+  std::string message(const std::string& line) {
+    try {
+      load(line);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "no error";
+  }
   fs::path dir_;
 };
 
@@ -62,14 +71,6 @@ TEST_F(ExperimentBudget, ChecksAndCpuTimeAreRead) {
 }
 
 TEST_F(ExperimentBudget, BadValuesNameTheKeyAndLine) {
-  const auto message = [&](const std::string& line) {
-    try {
-      load(line);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_THAT(message("budget: {checks: 0}"), HasSubstr("checks: expected a whole number"));
   EXPECT_THAT(message("budget: {checks: 2.5}"), HasSubstr("checks: expected a whole number"));
   EXPECT_THAT(message("budget: {cpu_s: -1}"), HasSubstr("cpu_s: expected a positive number"));
@@ -112,14 +113,6 @@ TEST_F(ExperimentBudget, AScanBeforeTheTaskIsACollisionSettingOfAPerceivedMap) {
   const nlohmann::json identity = experiment_identity(spec);
   EXPECT_FALSE(identity["collision"][0].contains("scan"));
   EXPECT_EQ(identity["collision"][1]["scan"]["sweep_deg"], 180.0);
-  const auto message = [&](const std::string& line) {
-    try {
-      load(line);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_THAT(message("collision: [{backend: octree, map: oracle, scan: {sweep_deg: 90}}]"),
               HasSubstr("scan: a scan before the task needs map: perceived"));
   EXPECT_THAT(message("collision: [{backend: octree, map: perceived, scan: {sweep_deg: 400}}]"),
@@ -153,14 +146,6 @@ TEST_F(ExperimentBudget, PerceptionInTheLoopIsACollisionSettingOfAPerceivedMap) 
   EXPECT_TRUE(monitored.collision[0].monitor);
   EXPECT_EQ(monitored.collision[0].label(), "octree-perceived-0.1-loop1hz-monitor");
   EXPECT_EQ(experiment_identity(monitored)["collision"][0]["in_loop"]["monitor"], true);
-  const auto message = [&](const std::string& line) {
-    try {
-      load(line);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_THAT(message("collision: [{backend: octree, map: oracle, in_loop: {hz: 2}}]"),
               HasSubstr("in_loop: frames in the loop update a perceived map"));
   EXPECT_THAT(message("collision: [{backend: octree, map: perceived, in_loop: {hz: 0}}]"),
@@ -200,14 +185,6 @@ TEST_F(ExperimentBudget, PerceivedGoalsAreACollisionSettingOfAPerceivedMap) {
   EXPECT_FALSE(identity["collision"][0].contains("goals"));
   EXPECT_EQ(identity["collision"][1]["goals"], "perceived");
   EXPECT_FALSE(identity["collision"][2].contains("goals"));
-  const auto message = [&](const std::string& line) {
-    try {
-      load(line);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_THAT(message("collision: [{backend: octree, map: oracle, goals: perceived}]"),
               HasSubstr("goals: perceived goals are found in the perceived map"));
   EXPECT_THAT(message("collision: [{backend: octree, map: perceived, goals: truth}]"),
@@ -238,14 +215,6 @@ TEST_F(ExperimentBudget, UnknownSpaceIsACollisionSettingOfAPerceivedMap) {
   EXPECT_EQ(identity["collision"][1]["unknown"], "near-arm");
   EXPECT_EQ(identity["collision"][2]["unknown"], "occupied");
   EXPECT_FALSE(identity["collision"][3].contains("unknown"));
-  const auto message = [&](const std::string& line) {
-    try {
-      load(line);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_THAT(message("collision: [{backend: octree, map: oracle, unknown: occupied}]"),
               HasSubstr("e.yaml:6: unknown: occupied: unknown space is the cells the sensors"));
   EXPECT_THAT(message("collision: [{backend: octree, map: perceived, unknown: [occupied]}]"),
