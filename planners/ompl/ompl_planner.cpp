@@ -16,6 +16,7 @@
 #include <ompl/base/PlannerData.h>
 #include <ompl/base/goals/GoalSampleableRegion.h>
 #include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateProjections.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/spaces/constraint/ProjectedStateSpace.h>
 #include <ompl/datastructures/NearestNeighborsSqrtApprox.h>
@@ -132,6 +133,33 @@ class SeededSpace : public ob::RealVectorStateSpace {
   ob::StateSamplerPtr allocDefaultStateSampler() const override {
     return std::make_shared<SeededSampler>(this, seed_ + 7919u * static_cast<unsigned>(count_++),
                                            &guide_);
+  }
+  // OMPL's default projection of a 4-D real vector space (RealVectorStateSpace::
+  // registerProjections) is a random linear map to 2-D drawn from OMPL's process-wide seed, with
+  // cell sizes inferred by sampling: KPIECE1's tree then depends on how many RNGs the process
+  // made before it. The same kind of projection drawn from the trial's seed: Gaussian entries
+  // over the bounds' extents, rows orthonormalised (as ProjectionMatrix::ComputeRandom), and
+  // OMPL's 20 cells per projected axis (magic::PROJECTION_DIMENSION_SPLITS) over the bounds'
+  // image.
+  void registerProjections() override {
+    constexpr int kFrom = 4, kTo = 2, kSplits = 20;
+    ompl::RNG rng;
+    rng.setLocalSeed(seed_ + 104729u);
+    const std::vector<double> extent = getBounds().getDifference();
+    Eigen::MatrixXd m(kTo, kFrom);
+    for (int r = 0; r < kTo; ++r) {
+      for (int c = 0; c < kFrom; ++c) m(r, c) = rng.gaussian01() / std::max(extent[c], 1e-9);
+      for (int k = 0; k < r; ++k) m.row(r) -= m.row(r).dot(m.row(k)) * m.row(k);
+      m.row(r).normalize();
+    }
+    std::vector<double> cells(kTo);
+    for (int r = 0; r < kTo; ++r) {
+      double span = 0.0;  // the image of the bounds' box along row r
+      for (int c = 0; c < kFrom; ++c) span += std::abs(m(r, c)) * extent[c];
+      cells[r] = span / kSplits;
+    }
+    registerDefaultProjection(
+        std::make_shared<ob::RealVectorLinearProjectionEvaluator>(this, cells, m));
   }
 
  private:

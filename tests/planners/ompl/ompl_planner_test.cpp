@@ -89,6 +89,21 @@ TEST_F(OmplPlannerTest, BaselinesSucceedOnAnEasyPhaseOverTwentySeeds) {
   }
 }
 
+// KPIECE1 discretises a projection of the state space. OMPL's default one is drawn from its
+// process-wide seed, so a solve depended on how many RNGs the process had made before; the
+// projection is now drawn from the trial's seed (SeededSpace::registerProjections).
+TEST_F(OmplPlannerTest, KpieceIsTheSameWhateverRandomNumbersTheProcessDrewBefore) {
+  OmplPlanner planner("kpiece", false);
+  const PlanResult first = planner.solve(problem(carry_goal_, 3));
+  ASSERT_EQ(first.status, PlannerStatus::kExactSolution) << first.message;
+  // Other solves make OMPL RNGs, each taking the next seed of OMPL's process-wide generator.
+  OmplPlanner other("rrt", false);
+  for (uint64_t seed = 1; seed <= 3; ++seed) (void)other.solve(problem(easy_goal_, seed));
+  planner.clear();
+  const PlanResult second = planner.solve(problem(carry_goal_, 3));
+  EXPECT_EQ(second.path.ys(), first.path.ys());
+}
+
 TEST_F(OmplPlannerTest, ConstrainedPathsStayInsideTheBandWhenCheckedDensely) {
   for (const char* algorithm : {"rrtconnect", "rrt", "prm"}) {
     for (const char* manifold : {"exact", "projected"}) {
