@@ -7,6 +7,8 @@
 
 #include <time.h>
 
+#include "core/scene/seed.h"
+
 namespace backhoe {
 namespace {
 
@@ -152,6 +154,13 @@ void declare_timing_params(ParamSet* params, double* acceleration_limit_rad_s2,
                          "output trajectory sample period [s]");
 }
 
+void declare_via_points_param(ParamSet* params, bool* via_points) {
+  params->declare_bool("via_points", via_points,
+                       "plan through the phase's operator via points, one solve per leg (the dig "
+                       "enters the soil where the operator's stroke does); false: straight to the "
+                       "goal");
+}
+
 void ParamSet::set(const std::string& name, const std::string& value) {
   const auto it = params_.find(name);
   if (it == params_.end()) {
@@ -206,6 +215,104 @@ std::optional<PlanResult> check_start_and_goal(const PlanningProblem& problem,
   if (!goal.valid) return fail(PlannerStatus::kInvalidGoal, "goal configuration: " + goal.reason);
   *goal_q = q1;
   return std::nullopt;
+}
+
+namespace {
+
+// A leg's figure folded into the phase's: booleans hold when every leg's does, a clearance is
+// the least, a fraction or smoothness the mean over the legs, anything else (lengths, times,
+// counts) the sum.
+void fold_property(const std::string& name, double value, int legs_before,
+                   std::map<std::string, double>* into) {
+  const auto it = into->find(name);
+  if (it == into->end() || legs_before == 0) {
+    (*into)[name] = value;
+    return;
+  }
+  const auto ends_with = [&](const std::string& tail) {
+    return name.size() >= tail.size() &&
+           name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  if (ends_with(" BOOLEAN")) {
+    it->second = std::min(it->second, value);
+  } else if (name.find("clearance") != std::string::npos) {
+    it->second = std::min(it->second, value);
+  } else if (name.find("fraction") != std::string::npos ||
+             name.find("smoothness") != std::string::npos) {
+    it->second += (value - it->second) / (legs_before + 1);
+  } else {
+    it->second += value;
+  }
+}
+
+// Leg k of n (k < n - 1 ends at via point k, the last at the phase's goal) as a problem of its
+// own, from `start` with `start_qd`.
+PlanningProblem leg_problem(const PlanningProblem& problem, size_t k, const Eigen::Vector4d& start,
+                            const Eigen::Vector4d& start_qd, const Termination& limits) {
+  const size_t n = problem.via.size() + 1;
+  Goal goal = problem.goal;
+  if (k + 1 < n) {
+    goal.pose = problem.via[k];
+    goal.q.reset();
+  }
+  PlanningProblem leg(problem.robot, problem.world, JointState{start}, goal);
+  leg.start_qd = start_qd;
+  leg.flow_out = k + 1 == n && problem.flow_out;
+  leg.constraints = problem.constraints;
+  leg.allow = problem.allow;
+  leg.limits = limits;
+  leg.seed = derive_seed(problem.seed, "via leg/" + std::to_string(k));
+  leg.phase = problem.phase + " (leg " + std::to_string(k + 1) + " of " + std::to_string(n) + ")";
+  leg.site = problem.site;
+  leg.kind = problem.kind;
+  leg.loaded = problem.loaded;
+  return leg;
+}
+
+}  // namespace
+
+PlanResult solve_phase(Planner& planner, const PlanningProblem& problem) {
+  if (problem.via.empty() || planner.via_points() != Planner::ViaPoints::kLegs) {
+    return planner.solve(problem);
+  }
+  const SolveClock clock(problem);
+  const size_t n = problem.via.size() + 1;
+  PlanResult out;
+  Eigen::Vector4d q = problem.start.q;
+  Eigen::Vector4d qd = problem.start_qd;
+  int legs = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const PlanningProblem leg = leg_problem(problem, k, q, qd, clock.remaining());
+    if (k + 1 < n && leg.goal.satisfied_by(problem.robot, q)) continue;
+    PlanResult r = planner.solve(leg);
+    out.stats.graph_states += r.stats.graph_states;
+    out.stats.iterations += r.stats.iterations;
+    for (const auto& [name, value] : r.stats.properties) {
+      fold_property(name, value, legs, &out.stats.properties);
+    }
+    ++legs;
+    if (!solved(r.status)) {
+      const std::string where =
+          k + 1 < n ? " (to via point " + std::to_string(k + 1) + ")" : " (to the goal)";
+      PlanResult failed = clock.fail(r.status, "leg " + std::to_string(k + 1) + " of " +
+                                                   std::to_string(n) + where + ": " + r.message);
+      failed.stats.graph_states = out.stats.graph_states;
+      failed.stats.iterations = out.stats.iterations;
+      failed.stats.properties = std::move(out.stats.properties);
+      failed.stats.properties["via legs INTEGER"] = legs;
+      return failed;
+    }
+    out.path.append(r.path);
+    const Eigen::Index last = r.path.size() - 1;
+    q = r.path.ys().row(last).transpose();
+    qd = r.path.yds().row(last).transpose();
+    if (!out.message.empty()) out.message += "; ";
+    out.message += "leg " + std::to_string(k + 1) + ": " + r.message;
+  }
+  out.status = PlannerStatus::kExactSolution;
+  out.stats.properties["via legs INTEGER"] = legs;
+  PlanResult finished = clock.finish(std::move(out));
+  return finished;
 }
 
 namespace {

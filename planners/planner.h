@@ -184,6 +184,10 @@ class ParamSet {
 void declare_timing_params(ParamSet* params, double* acceleration_limit_rad_s2,
                            double* velocity_scale, double* sample_dt_s);
 
+/// The "via_points" setting of a planner that plans via points as legs (Planner::ViaPoints):
+/// true plans through them (kLegs), false straight to the goal (kIgnored).
+void declare_via_points_param(ParamSet* params, bool* via_points);
+
 class Planner {
  public:
   Planner() = default;
@@ -193,6 +197,16 @@ class Planner {
   Planner& operator=(const Planner&) = delete;
   virtual ~Planner() = default;
   virtual std::string name() const = 0;
+  /// How a phase's operator via points (PlanningProblem::via) are met; see solve_phase().
+  enum class ViaPoints {
+    kNative,   ///< solve() follows problem.via itself (the DMP's modulation, interpolation)
+    kLegs,     ///< solve_phase() plans start -> via 1 -> ... -> goal, one solve() per leg
+    kIgnored,  ///< straight to the goal (an ablation: the dig then never enters the soil)
+  };
+  /// kLegs unless a planner says otherwise: a planner written without via points still digs
+  /// through them, as a practitioner plans a dig with a sampling planner (a goal per way-point,
+  /// the legs joined, as MoveIt's sequence of motion requests).
+  virtual ViaPoints via_points() const { return ViaPoints::kLegs; }
   /// Plans one phase. Expected failures (bad start, unreachable goal, timeout) are statuses;
   /// only broken internal invariants throw.
   virtual PlanResult solve(const PlanningProblem& problem) = 0;
@@ -216,6 +230,18 @@ class Planner {
  protected:
   ParamSet params_;
 };
+
+/// Plans a phase as the runner does: planner.solve(problem), except for a planner whose
+/// via_points() is kLegs and a problem with via points, which is solved one leg at a time
+/// (start to via 1, via 1 to via 2, ..., the last via to the goal). Each leg is a problem of its
+/// own: the goal's tolerances, the phase's constraints and allowance, what is left of the budget
+/// (SolveClock::remaining), the seed derived per leg, at rest between legs; a leg whose start
+/// already reaches its via point is skipped. The legs' paths are joined (at rest at each via
+/// point, as rest-to-rest timed paths), their statistics summed (lengths, times and counts;
+/// clearances are the least; booleans hold when every leg's does) and "via legs INTEGER" counts
+/// the legs planned. A leg that fails ends the solve with its status, its message prefixed by the
+/// leg ("leg 2 of 4 (to via point 2): ..."); an unreachable via point is then kInvalidGoal.
+PlanResult solve_phase(Planner& planner, const PlanningProblem& problem);
 
 /// Checks shared by every planner: a finite, valid start and a reachable, valid goal. Returns a
 /// failed PlanResult (kInvalidStart / kInvalidGoal with the reason) or nullopt when fine; on

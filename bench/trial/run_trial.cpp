@@ -505,7 +505,7 @@ PhaseResult plan_phase(Planner& planner, const TaskSequencer& sequencer, size_t 
   const PlanningProblem problem =
       sequencer.make_problem(index, planning_world, start_q, limits, trial_seed, start_qd);
   planner.clear();
-  PlanResult result = planner.solve(problem);
+  PlanResult result = solve_phase(planner, problem);
   record.attempted = true;
   record.status = result.status;
   record.message = result.message;

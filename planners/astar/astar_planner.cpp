@@ -376,6 +376,7 @@ AstarPlanner::AstarPlanner(bool constrained) : constrained_(constrained) {
                        "greedily replace lattice corners by straight valid segments");
   declare_timing_params(&params_, &settings_.acceleration_limit_rad_s2, &settings_.velocity_scale,
                         &settings_.sample_dt_s);
+  declare_via_points_param(&params_, &settings_.via_points);
 }
 
 PlanResult AstarPlanner::solve(const PlanningProblem& problem) {

@@ -40,12 +40,16 @@ struct AstarSettings {
   double acceleration_limit_rad_s2 = 1.0;
   double velocity_scale = 1.0;
   double sample_dt_s = 0.02;
+  bool via_points = true;  ///< plan through the operator via points (Planner::ViaPoints::kLegs)
 };
 
 class AstarPlanner final : public Planner {
  public:
   explicit AstarPlanner(bool constrained);
   std::string name() const override { return constrained_ ? "astar-constrained" : "astar"; }
+  ViaPoints via_points() const override {
+    return settings_.via_points ? ViaPoints::kLegs : ViaPoints::kIgnored;
+  }
   PlanResult solve(const PlanningProblem& problem) override;
   AstarSettings& settings() { return settings_; }
 

@@ -49,6 +49,8 @@ class DgmpPlanner final : public Planner {
   /// avoidance is the parameter prior_avoidance.
   explicit DgmpPlanner(bool constrained, DmpSettings prior = {});
   std::string name() const override { return constrained_ ? "dgmp-constrained" : "dgmp"; }
+  /// The DMP prior follows the via points; the repair keeps what of it is valid.
+  ViaPoints via_points() const override { return ViaPoints::kNative; }
   PlanResult solve(const PlanningProblem& problem) override;
   void clear() override { repair_.clear(); }
   /// The prior's setup (DmpPlanner::setup, with the prior's avoidance).

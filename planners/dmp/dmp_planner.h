@@ -153,6 +153,8 @@ class DmpPlanner final : public Planner {
  public:
   explicit DmpPlanner(std::string name = "dmp", DmpSettings settings = {});
   std::string name() const override { return name_; }
+  /// The via points modulate the primitive (settings.use_via_points; off, they are ignored).
+  ViaPoints via_points() const override { return ViaPoints::kNative; }
   PlanResult solve(const PlanningProblem& problem) override;
   /// Forgets nothing learned: the skill library is the planner's model, learned once from the
   /// demonstrations (it is relearned when a learning parameter or the robot changes).

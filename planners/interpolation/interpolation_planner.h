@@ -30,6 +30,8 @@ class InterpolationPlanner final : public Planner {
  public:
   InterpolationPlanner();
   std::string name() const override { return "interpolation"; }
+  /// Its way-points are the start, the via points and the goal.
+  ViaPoints via_points() const override { return ViaPoints::kNative; }
   PlanResult solve(const PlanningProblem& problem) override;
   const InterpolationSettings& settings() const { return settings_; }
 

@@ -693,6 +693,7 @@ OmplPlanner::OmplPlanner(const std::string& algorithm, bool constrained)
   }
   declare_timing_params(&params_, &settings_.acceleration_limit_rad_s2, &settings_.velocity_scale,
                         &settings_.sample_dt_s);
+  declare_via_points_param(&params_, &settings_.via_points);
 }
 
 OmplPlanner::~OmplPlanner() = default;

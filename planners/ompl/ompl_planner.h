@@ -73,6 +73,7 @@ struct OmplSettings {
   double acceleration_limit_rad_s2 = 1.0;  ///< time parameterisation
   double velocity_scale = 1.0;             ///< fraction of the URDF velocity limits
   double sample_dt_s = 0.02;               ///< output sample period
+  bool via_points = true;  ///< plan through the operator via points (Planner::ViaPoints::kLegs)
 };
 
 /// An OMPL algorithm of OmplPlanner, as the registry lists it.
@@ -103,6 +104,9 @@ class OmplPlanner final : public Planner {
   /// The algorithm table, in registry order.
   static std::vector<OmplAlgorithmInfo> algorithms();
   std::string name() const override;
+  ViaPoints via_points() const override {
+    return settings_.via_points ? ViaPoints::kLegs : ViaPoints::kIgnored;
+  }
   PlanResult solve(const PlanningProblem& problem) override;
   /// Drops the PRM roadmap (the other planners keep nothing between solves).
   void clear() override;

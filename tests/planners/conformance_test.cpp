@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <type_traits>
@@ -141,6 +142,58 @@ TEST_P(PlannerConformance, ZeroTimeLimitIsATimeout) {
   auto planner = make_conformance_planner(GetParam());
   const PlanResult r = planner->solve(problem(start_, robot_.task_pose(goal_q_), 0.0));
   EXPECT_EQ(r.status, PlannerStatus::kTimeout);
+}
+
+// A planner without via points of its own is planned through them one leg at a time
+// (solve_phase): the joined path reaches each via point within the goal's tolerance on the way,
+// then the goal; "via_points false" (the ablation) goes straight to the goal.
+TEST_P(PlannerConformance, SolvePhasePlansThroughTheViaPointsLegByLeg) {
+  auto planner = make_conformance_planner(GetParam());
+  if (planner->via_points() != Planner::ViaPoints::kLegs) {
+    GTEST_SKIP() << GetParam() << " follows via points itself";
+  }
+  PlanningProblem p = problem(start_, robot_.task_pose(goal_q_));
+  const Eigen::Vector4d via_q{0.5, 45 * kDeg, 70 * kDeg, 50 * kDeg};
+  p.via = {robot_.task_pose(via_q)};
+  const PlanResult r = solve_phase(*planner, p);
+  ASSERT_EQ(r.status, PlannerStatus::kExactSolution) << r.message;
+  EXPECT_EQ(r.stats.properties.at("via legs INTEGER"), 2.0);
+  EXPECT_LT((r.path.ys().row(0).transpose() - start_).norm(), 1e-9);
+  EXPECT_TRUE(p.goal.satisfied_by(robot_, r.path.ys().row(r.path.size() - 1).transpose()));
+  double nearest_via_m = 1e9;
+  for (int i = 0; i < r.path.size(); ++i) {
+    const TaskPose at = robot_.task_pose(r.path.ys().row(i).transpose());
+    nearest_via_m = std::min(nearest_via_m, (at.p - p.via[0].p).norm());
+    ASSERT_TRUE(world_->is_valid(r.path.ys().row(i).transpose())) << "t=" << r.path.ts()(i);
+  }
+  EXPECT_LE(nearest_via_m, p.goal.position_tolerance_m + 1e-9);
+  // The same seed plans the same legs (after clear(), as the runner calls it per phase).
+  planner->clear();
+  const PlanResult again = solve_phase(*planner, p);
+  EXPECT_EQ(again.path.ys(), r.path.ys());
+  if (planner->params().has("via_points")) {
+    planner->params().set("via_points", "false");
+    EXPECT_EQ(planner->via_points(), Planner::ViaPoints::kIgnored);
+    const PlanResult straight = solve_phase(*planner, p);
+    ASSERT_EQ(straight.status, PlannerStatus::kExactSolution) << straight.message;
+    EXPECT_EQ(straight.stats.properties.count("via legs INTEGER"), 0u);
+  }
+}
+
+TEST_P(PlannerConformance, AnUnreachableViaPointFailsItsLegAsAnInvalidGoal) {
+  auto planner = make_conformance_planner(GetParam());
+  if (planner->via_points() != Planner::ViaPoints::kLegs) {
+    GTEST_SKIP() << GetParam() << " follows via points itself";
+  }
+  PlanningProblem p = problem(start_, robot_.task_pose(goal_q_), 1.0);
+  TaskPose far;
+  far.p = Eigen::Vector3d(25.0, 0.0, 1.0);
+  p.via = {robot_.task_pose(start_), far};  // the first is where the arm is: no leg
+  const PlanResult r = solve_phase(*planner, p);
+  EXPECT_EQ(r.status, PlannerStatus::kInvalidGoal);
+  EXPECT_THAT(r.message, HasSubstr("leg 2 of 3 (to via point 2): goal"));
+  EXPECT_EQ(r.stats.properties.at("via legs INTEGER"), 1.0);
+  EXPECT_LE(r.stats.planning_time_s, 2.0);
 }
 
 TEST_P(PlannerConformance, ParametersAreListedAndChecked) {

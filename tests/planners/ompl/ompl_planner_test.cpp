@@ -224,8 +224,8 @@ TEST(OmplPlannerNames, EachAlgorithmDeclaresItsOwnParametersAndTheSharedOnes) {
     for (const ParamSet::Info& i : p.params().list()) out.insert(i.name);
     return out;
   };
-  const std::vector<std::string> shared = {"check_resolution", "simplify", "acceleration_limit",
-                                           "velocity_scale", "sample_dt"};
+  const std::vector<std::string> shared = {"check_resolution", "simplify",  "acceleration_limit",
+                                           "velocity_scale",   "sample_dt", "via_points"};
   const std::map<std::string, std::vector<std::string>> own = {
       {"rrt", {"range", "goal_bias"}},
       {"rrtconnect", {"range"}},
