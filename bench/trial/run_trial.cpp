@@ -16,6 +16,7 @@
 #include "bench/trial/perturbation_json.h"
 #include "bench/trial/trial_execution.h"
 #include "bench/trial/trial_result.h"
+#include "core/collision/clearance_bound.h"
 #include "core/collision/confirmed_world.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
@@ -57,8 +58,11 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
   PathCheck out;
   if (path.empty()) return out;
   const Trajectory dense = path.resample(dt);
-  // Clearance is a distance query per shape: sample it ten times more coarsely.
+  // Clearance is a distance query per shape: sample it ten times more coarsely, and only where
+  // the bound from the last computed sample does not keep it above the minimum so far
+  // (clearance_bound.h), so the minimum is the one of every sample computed.
   const int clearance_every = 10;
+  BoundedClearance clearance(world, phase.allow);
   for (int i = 0; i < dense.size(); ++i) {
     const Eigen::Vector4d q = dense.ys().row(i).transpose();
     const Eigen::Vector4d qd = dense.yds().row(i).transpose();
@@ -76,7 +80,8 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
       }
     }
     if (i % clearance_every == 0 || i + 1 == dense.size()) {
-      out.min_clearance_m = std::min(out.min_clearance_m, world.clearance(q, phase.allow));
+      const BoundedClearanceValue c = clearance.at(q, out.min_clearance_m);
+      if (c.exact) out.min_clearance_m = std::min(out.min_clearance_m, c.value_m);
     }
   }
   return out;

@@ -5,6 +5,8 @@
 #include <functional>
 #include <stdexcept>
 
+#include "core/collision/clearance_bound.h"
+
 namespace backhoe {
 namespace {
 
@@ -39,6 +41,35 @@ class MarginAccumulator {
   bool has_previous_ = false;
   double t_prev_ = 0.0, g_prev_ = 0.0;
 };
+
+// The clearance constraint's margin required - clearance at every sample. A sample whose
+// clearance the bound (clearance_bound.h) proves above the required distance has a negative
+// margin whatever its value; MarginAccumulator reads its value only next to a violated sample
+// (a zero crossing), so those neighbours are computed exactly afterwards. The maxima,
+// integrals and first violation times are those of the margins all computed.
+std::vector<double> clearance_margins(const CollisionWorld& world, const ContactAllowance& allow,
+                                      double required_m, const Eigen::MatrixXd& ys) {
+  const int n = static_cast<int>(ys.rows());
+  std::vector<double> g(static_cast<size_t>(n));
+  std::vector<char> exact(static_cast<size_t>(n), 0);
+  BoundedClearance clearance(world, allow);
+  for (int i = 0; i < n; ++i) {
+    const BoundedClearanceValue c = clearance.at(ys.row(i).transpose(), required_m);
+    g[static_cast<size_t>(i)] = required_m - c.value_m;
+    exact[static_cast<size_t>(i)] = c.exact;
+  }
+  for (int i = 0; i < n; ++i) {
+    // Violated as MarginAccumulator counts it: positive or not finite.
+    const double gi = g[static_cast<size_t>(i)];
+    if (!exact[static_cast<size_t>(i)] || (std::isfinite(gi) && gi <= 0.0)) continue;
+    for (const int k : {i - 1, i + 1}) {
+      if (k < 0 || k >= n || exact[static_cast<size_t>(k)]) continue;
+      g[static_cast<size_t>(k)] = required_m - world.clearance(ys.row(k).transpose(), allow);
+      exact[static_cast<size_t>(k)] = 1;
+    }
+  }
+  return g;
+}
 
 double sphere_zone_penetration(const Eigen::Vector3d& c_W, double radius,
                                const Eigen::AlignedBox3d& zone) {
@@ -157,9 +188,8 @@ std::vector<ConstraintEvaluation> evaluate(const ConstraintSet& constraints, con
     });
   }
   if (constraints.min_clearance_m > 0.0 && world != nullptr) {
-    const double required = constraints.min_clearance_m;
-    add("min_clearance", "m",
-        [&, required](int i) { return required - world->clearance(ys.row(i).transpose(), allow); });
+    std::vector<double> g = clearance_margins(*world, allow, constraints.min_clearance_m, ys);
+    add("min_clearance", "m", [g = std::move(g)](int i) { return g[static_cast<size_t>(i)]; });
   }
   for (const NoGoZone& zone : constraints.no_go_zones) {
     add("no_go_zone:" + zone.name, "m", [&, zone](int i) {

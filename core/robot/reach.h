@@ -49,4 +49,10 @@ struct ReachCheck {
 ReachCheck check_reach(const Backhoe& robot, const ReachEnvelope& envelope, const TaskPose& pose,
                        const std::optional<Eigen::Vector4d>& q_ref = std::nullopt);
 
+/// Per joint j: an upper bound [m] on the distance from joint j's axis of any point of the
+/// collision shapes of the links it moves, whatever the configuration, so that no shape point
+/// moves farther than sum_j |qb_j - qa_j| * bound_j between configurations qa and qb. Infinite
+/// when a joint's child frame does not lie on its axis (the bound is then not derived).
+Eigen::Vector4d joint_reach_bounds(const Backhoe& robot);
+
 }  // namespace backhoe

@@ -53,35 +53,6 @@ double thread_cpu_seconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// The distance to the joint's origin, chained through the joint origins further out; a point
-// moves at most sum_j |dq_j| reach(j) along the straight joint-space path between two
-// configurations, so at most that between them.
-Eigen::Vector4d joint_reach_bounds(const Backhoe& robot) {
-  const Eigen::Vector4d zero = Eigen::Vector4d::Zero();
-  const LinkPoses X0 = robot.forward_kinematics(zero);
-  // Joint j's origin is the origin of the frame of link j + 1 (URDF: the child frame).
-  std::array<double, kNumLinks> own{};  // farthest shape point of link k from its joint origin
-  for (const LinkShape& shape : robot.collision_shapes()) {
-    const int k = static_cast<int>(shape.link);
-    if (k < 1 || k > kNumJoints) continue;
-    own[k] = std::max(own[k], shape.X_LS.translation().norm() + bounding_radius(shape));
-  }
-  Eigen::Vector4d reach = Eigen::Vector4d::Zero();
-  double outer = 0.0;  // bound for joint j + 1
-  for (int j = kNumJoints - 1; j >= 0; --j) {
-    Eigen::Vector4d q = zero;
-    q(j) = 0.1;
-    const Eigen::Vector3d o = X0[j + 1].translation();
-    if ((robot.forward_kinematics(q)[j + 1].translation() - o).norm() > 1e-9) {
-      return Eigen::Vector4d::Constant(std::numeric_limits<double>::infinity());
-    }
-    const double to_next = j + 1 < kNumJoints ? (X0[j + 2].translation() - o).norm() + outer : 0.0;
-    reach(j) = std::max(own[j + 1], to_next);
-    outer = reach(j);
-  }
-  return reach;
-}
-
 JointController::JointController(const Backhoe& robot, const Eigen::Isometry3d& X_WB,
                                  const SimSettings& settings, const Eigen::Vector4d& effort,
                                  double payload_kg)

@@ -18,6 +18,7 @@
 
 #include "core/control/trajectory.h"
 #include "core/robot/backhoe.h"
+#include "core/robot/reach.h"  // joint_reach_bounds, which the clearance sampling uses
 #include "core/scene/scene.h"
 
 namespace backhoe {
@@ -309,12 +310,6 @@ struct ExecutionResult {
 
 /// CPU time of the calling thread [s] (CLOCK_THREAD_CPUTIME_ID).
 double thread_cpu_seconds();
-
-/// Per joint j: an upper bound [m] on the distance from joint j's axis of any point of the
-/// collision shapes of the links it moves, whatever the configuration, so that no shape point
-/// moves farther than sum_j |qb_j - qa_j| * bound_j between configurations qa and qb. Infinite
-/// when a joint's child frame does not lie on its axis (the bound is then not derived).
-Eigen::Vector4d joint_reach_bounds(const Backhoe& robot);
 
 /// Inertia about each joint axis at q with the distal joints locked [kg m^2], from the URDF
 /// inertials, plus a point `payload_kg` at the bucket's centre of mass.

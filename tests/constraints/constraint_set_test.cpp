@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
+#include "core/collision/clearance_bound.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/scene/scene_mesh.h"
 #include "tests/support/test_worlds.h"
@@ -160,6 +162,72 @@ TEST_F(Constraints, ClearanceIsScoredThroughTheCollisionWorld) {
   // Without a world the clearance constraint cannot be scored and is left out.
   EXPECT_THROW(find(evaluate(set, robot_, Eigen::Isometry3d::Identity(), still), "min_clearance"),
                std::runtime_error);
+}
+
+// Lowers the boom towards the ground and back: the clearance falls below the required
+// distance in the middle. The bound skips most of the far samples; the scores equal those of
+// the trajectory taken a pair of samples at a time (where nothing can be skipped unread),
+// bit for bit.
+TEST_F(Constraints, BoundedClearanceSkipsQueriesAndScoresAsEverySampleComputed) {
+  const FclSceneWorld world(robot_, Eigen::Isometry3d::Identity(), {testing::flat_ground()});
+  std::vector<double> ts;
+  for (int i = 0; i <= 200; ++i) ts.push_back(0.02 * i);
+  const Trajectory dip =
+      make(ts, [](int, double t, Eigen::Vector4d* q, Eigen::Vector4d*, Eigen::Vector4d*) {
+        (*q)(1) -= 25 * kDeg * std::sin(M_PI * t / 4.0);
+      });
+  const double c_far = world.clearance(dip.ys().row(0).transpose());
+  const double c_near = world.clearance(dip.ys().row(100).transpose());
+  ASSERT_GT(c_far, c_near + 0.2);
+  ConstraintSet set;
+  set.joint_limits = false;
+  set.min_clearance_m = c_near + 0.1;
+
+  const ConstraintEvaluation whole =
+      find(evaluate(set, robot_, Eigen::Isometry3d::Identity(), dip, &world), "min_clearance");
+  ConstraintEvaluation pairs;
+  for (int i = 0; i + 1 < dip.size(); ++i) {
+    const Trajectory pair(dip.ts().segment(i, 2), dip.ys().middleRows(i, 2),
+                          dip.yds().middleRows(i, 2), dip.ydds().middleRows(i, 2));
+    const ConstraintEvaluation e =
+        find(evaluate(set, robot_, Eigen::Isometry3d::Identity(), pair, &world), "min_clearance");
+    pairs.max_violation = std::max(pairs.max_violation, e.max_violation);
+    pairs.violation_integral += e.violation_integral;
+    if (std::isnan(pairs.first_violation_time_s)) {
+      pairs.first_violation_time_s = e.first_violation_time_s;
+    }
+  }
+  ASSERT_TRUE(whole.violated());
+  EXPECT_EQ(whole.max_violation, pairs.max_violation);
+  EXPECT_EQ(whole.violation_integral, pairs.violation_integral);
+  EXPECT_EQ(whole.first_violation_time_s, pairs.first_violation_time_s);
+
+  // What evaluate's floor (the required distance) skips: the samples far above it.
+  BoundedClearance required(world, {});
+  for (int i = 0; i < dip.size(); ++i)
+    required.at(dip.ys().row(i).transpose(), set.min_clearance_m);
+  EXPECT_GT(required.skipped(), 0u);
+
+  // check_path's floor, the minimum so far: the rising half is skipped; the minimum is exact.
+  BoundedClearance bounded(world, {});
+  double min_all = std::numeric_limits<double>::infinity();
+  double min_bounded = min_all;
+  for (int i = 0; i < dip.size(); ++i) {
+    const Eigen::Vector4d q = dip.ys().row(i).transpose();
+    const double exact = world.clearance(q);
+    min_all = std::min(min_all, exact);
+    const BoundedClearanceValue c = bounded.at(q, min_bounded);
+    if (c.exact) {
+      EXPECT_EQ(c.value_m, exact);
+      min_bounded = std::min(min_bounded, c.value_m);
+    } else {
+      EXPECT_LE(c.value_m, exact);
+      EXPECT_GT(c.value_m, min_bounded);
+    }
+  }
+  EXPECT_EQ(min_bounded, min_all);
+  EXPECT_GT(bounded.skipped(), 0u);
+  EXPECT_EQ(bounded.skipped() + bounded.queries(), static_cast<uint64_t>(dip.size()));
 }
 
 TEST_F(Constraints, BandOnlyWhileLoadedAndUnknownNamesRejected) {
