@@ -79,6 +79,9 @@ class RunCommand final : public Command {
         "Do not export a failed trial's meshes and viewer into OUT/failure/");
     run->add_option("--failure-export-slots", o.failure_export_slots,
                     "Folder of export slots shared by an experiment's trials (bounds the exports)");
+    run->add_option("--world-cache", o.world_cache_dir,
+                    "Folder of collision-world parts shared by a run's trials (the oracle voxel "
+                    "map per distinct scene); results are the same without it");
     run->add_option("--max-failure-exports", o.max_failure_exports, "Exports per slots folder")
         ->check(CLI::NonNegativeNumber);
     run->add_flag("--force", o.force,

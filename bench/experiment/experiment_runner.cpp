@@ -55,7 +55,7 @@ void append_budget_args(const PlanningBudget& budget, std::vector<std::string>* 
 
 std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec& t,
                                     const std::string& exe, const fs::path& dir,
-                                    const std::string& slots_dir) {
+                                    const std::string& slots_dir, const std::string& cache_dir) {
   std::vector<std::string> args = {exe,
                                    "run",
                                    "--scene",
@@ -99,6 +99,11 @@ std::vector<std::string> child_args(const ExperimentSpec& spec, const TrialSpec&
   // Failed trials export their meshes (core/export); the slots folder bounds how many an
   // experiment writes, across its child processes.
   args.insert(args.end(), {"--failure-export-slots", slots_dir});
+  // The trials of one scene content share its oracle voxel map (bench/trial/world_cache.h) in
+  // the run folder.
+  if (uses_map(t.collision.backend) && t.collision.map_source == MapSource::kOracle) {
+    args.insert(args.end(), {"--world-cache", cache_dir});
+  }
   if (t.hydraulics) args.push_back("--hydraulics");
   if (t.soil) args.push_back("--dig-pile");
   if (!spec.execute) args.push_back("--no-execute");
@@ -128,7 +133,8 @@ struct Running {
 pid_t launch(const ExperimentSpec& spec, const TrialSpec& t, const std::string& exe,
              const fs::path& dir) {
   const std::vector<std::string> args =
-      child_args(spec, t, exe, dir, (dir.parent_path().parent_path() / "failure-slots").string());
+      child_args(spec, t, exe, dir, (dir.parent_path().parent_path() / "failure-slots").string(),
+                 (dir.parent_path().parent_path() / "world-cache").string());
   std::vector<char*> argv;
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -249,8 +255,8 @@ json experiment_json(const ExperimentSpec& spec, size_t trials, const std::strin
 // The files and folders a runner writes into its result folder (what --restart removes; nothing
 // else of the folder is touched).
 const char* const kRunnerOutputs[] = {
-    "trials",          "logs",      "results.db",  "summary.md", "summary.json",
-    "experiment.json", "report.md", "report.html", "plots",      "failure-slots"};
+    "trials",    "logs",        "results.db", "summary.md",    "summary.json", "experiment.json",
+    "report.md", "report.html", "plots",      "failure-slots", "world-cache"};
 
 // Refuses a folder that holds another experiment, naming what differs; returns the started_at
 // to keep. A folder from before experiment identities is checked on the keys it has.
@@ -316,7 +322,8 @@ void write_trial_json(const fs::path& dir, const ExperimentSpec& spec, const Tri
             {"memory_limit_mb", spec.limits.memory_mb},
             {"wall_limit_s", spec.resolved_wall_s()},
             {"perturbation", perturbation_to_json(spec.perturbation)},
-            {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>")}};
+            {"args", child_args(spec, t, "backhoe-bench", "<trial folder>", "<slots folder>",
+                                "<world cache folder>")}};
   if (t.collision.in_loop_hz > 0.0) {  // only where given
     j["in_loop_hz"] = t.collision.in_loop_hz;
     j["monitor"] = t.collision.monitor;

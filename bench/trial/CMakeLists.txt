@@ -16,7 +16,7 @@ target_link_libraries(backhoe_bench_failure_export PRIVATE backhoe::constraints 
 # The trial runner (`run`) and the Bullet execution of a trial (`run` and `execute`, issue 7): a
 # library so tests drive it without spawning the CLI.
 backhoe_add_library(bench_runner
-  SOURCES run_trial.cpp trial_execution.cpp
+  SOURCES run_trial.cpp trial_execution.cpp world_cache.cpp
   DEPS backhoe::bench_trial backhoe::sim backhoe::scene)
 target_link_libraries(backhoe_bench_runner PRIVATE backhoe::bench_failure_export backhoe::planners
                       backhoe::collision backhoe::constraints backhoe::perception backhoe::robot

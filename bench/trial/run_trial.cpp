@@ -16,6 +16,7 @@
 #include "bench/trial/perturbation_json.h"
 #include "bench/trial/trial_execution.h"
 #include "bench/trial/trial_result.h"
+#include "bench/trial/world_cache.h"
 #include "core/collision/clearance_bound.h"
 #include "core/collision/confirmed_world.h"
 #include "core/collision/fast_world.h"
@@ -452,6 +453,16 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
   return map;
 }
 
+// The scene's oracle voxel map, read from the run's world cache when another trial of the same
+// scene content built it (world_cache.h).
+VoxelMap oracle_map(const Scene& scene, const RunOptions& options) {
+  WorldCacheUse use = WorldCacheUse::kNone;
+  VoxelMap map = cached_oracle_voxel_map(scene_meshes(scene), options.map_resolution_m,
+                                         options.world_cache_dir, &use);
+  if (use == WorldCacheUse::kRead) spdlog::info("oracle voxel map read from the world cache");
+  return map;
+}
+
 std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const Scene& scene,
                                                    const TaskSequencer& sequencer,
                                                    const RunOptions& options,
@@ -463,8 +474,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
     // The fast checker on the scene's oracle map in front of the exact scene (confirmed_world.h).
     world->map = std::make_unique<ConfirmedWorld>(
         world->exact,
-        std::make_shared<FastWorld>(robot, scene.robot.X_WB,
-                                    oracle_voxel_map(scene, options.map_resolution_m)));
+        std::make_shared<FastWorld>(robot, scene.robot.X_WB, oracle_map(scene, options)));
   } else if (options.backend == CollisionBackend::kFast ||
              options.backend == CollisionBackend::kOctree) {
     VoxelMap map;
@@ -478,7 +488,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
       world->mapping->unknown = unknown_space_spec(robot, scene, sequencer, options, settings);
       map = perceived_map(robot, scene, options, out_dir, goal_prior, world.get());
     } else {
-      map = oracle_voxel_map(scene, options.map_resolution_m);
+      map = oracle_map(scene, options);
     }
     world->map = map_world(robot, scene, options, std::move(map));
   }

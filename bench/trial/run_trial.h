@@ -76,6 +76,10 @@ struct RunOptions {
   bool export_failures = true;
   std::string failure_export_slots;
   int max_failure_exports = 10;
+  /// Folder of collision-world parts shared by the trials of a run (bench/trial/world_cache.h:
+  /// the oracle voxel map per distinct scene content); empty: every trial builds its own.
+  /// Results are the same either way.
+  std::string world_cache_dir;
   /// Where the map backends' map comes from: oracle (voxelised from the scene) or
   /// perceived (one frame of the sensor rig at the initial pose through the perception
   /// pipeline, sensor noise from derive_seed(seed, "perception"); its OctoMap is the map, and

@@ -13,6 +13,9 @@ add_dependencies(bench_experiment_test backhoe-bench)
 backhoe_add_test(bench_trial_result_test SOURCES trial_result_test.cpp
   DEPS backhoe::bench_trial backhoe::bench_runner backhoe::sim)
 backhoe_add_test(bench_perturbation_test SOURCES perturbation_test.cpp DEPS backhoe::scene)
+# The run's world cache: read back equal, keyed by content, damaged entries rebuilt.
+backhoe_add_test(bench_world_cache_test SOURCES world_cache_test.cpp
+  DEPS backhoe::bench_runner backhoe::collision backhoe::scene)
 # Bad input for every subcommand, as a table (issue 10).
 backhoe_add_test(bench_cli_table_test SOURCES cli_table_test.cpp)
 target_compile_definitions(bench_cli_table_test PRIVATE
