@@ -666,6 +666,12 @@ int run_experiment(const ExperimentSpec& spec, const RunnerOptions& options, std
     interrupted_by = g_signal;
   }
   const bool interrupted = interrupted_by != 0;
+  // The world cache only saves the trials' CPU (a few MB per scene): gone once they are all run,
+  // kept for a resumed run.
+  if (!interrupted) {
+    std::error_code ec;
+    fs::remove_all(root / "world-cache", ec);
+  }
   const double elapsed = pool.elapsed_s();
   const ResultsSummary summary = write_results(options.out_dir);
   out << (interrupted ? "interrupted" : "finished") << " after " << duration_text(elapsed) << ": "

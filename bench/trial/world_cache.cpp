@@ -1,6 +1,8 @@
 #include "bench/trial/world_cache.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <array>
@@ -17,7 +19,7 @@ namespace fs = std::filesystem;
 namespace backhoe {
 namespace {
 
-constexpr std::array<char, 8> kMagic = {'B', 'H', 'O', 'R', 'A', 'C', 'L', '1'};
+constexpr std::array<char, 8> kMagic = {'B', 'H', 'O', 'R', 'A', 'C', 'L', '2'};
 
 // Two FNV-1a hashes of the same byte stream from different offsets and primes' mixes: the
 // file name needs one, the check inside the file the other.
@@ -47,12 +49,19 @@ class ContentHash {
   uint64_t size_ = 0;
 };
 
+// The file: this header, the occupied voxels as runs along z (x, y, first z, length; the keys
+// are sorted x, y, z), then one bit per occupied voxel for its terrain label (terrain is a
+// subset of occupied).
 struct Header {
   std::array<char, 8> magic = kMagic;
   uint64_t name_hash = 0, check_hash = 0, content_bytes = 0;
   double resolution_m = 0.0;
-  uint64_t occupied = 0, terrain = 0;
+  uint64_t occupied = 0, runs = 0, terrain = 0;
 };
+
+uint64_t entry_bytes(const Header& h) {
+  return sizeof(Header) + 16 * h.runs + (h.occupied + 7) / 8;
+}
 
 fs::path entry_path(const std::string& cache_dir, const WorldCacheKey& key) {
   std::ostringstream name;
@@ -60,22 +69,32 @@ fs::path entry_path(const std::string& cache_dir, const WorldCacheKey& key) {
   return fs::path(cache_dir) / name.str();
 }
 
-bool read_keys(std::ifstream& in, uint64_t n, std::vector<VoxelKey>* keys) {
-  std::vector<int32_t> raw(3 * n);
-  in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 4));
-  if (!in) return false;
-  keys->resize(n);
-  for (uint64_t i = 0; i < n; ++i)
-    (*keys)[i] = VoxelKey(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
-  return true;
+std::vector<int32_t> runs_of(const std::vector<VoxelKey>& keys) {
+  std::vector<int32_t> runs;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const VoxelKey& k = keys[i];
+    const size_t n = runs.size();
+    if (n > 0 && runs[n - 4] == k(0) && runs[n - 3] == k(1) && runs[n - 2] + runs[n - 1] == k(2)) {
+      ++runs[n - 1];
+    } else {
+      runs.insert(runs.end(), {k(0), k(1), k(2), 1});
+    }
+  }
+  return runs;
 }
 
-void write_keys(std::ofstream& out, const std::vector<VoxelKey>& keys) {
-  std::vector<int32_t> raw;
-  raw.reserve(3 * keys.size());
-  for (const VoxelKey& k : keys) raw.insert(raw.end(), {k(0), k(1), k(2)});
-  out.write(reinterpret_cast<const char*>(raw.data()),
-            static_cast<std::streamsize>(raw.size() * 4));
+// One bit per occupied voxel, set for the terrain ones; empty when a terrain voxel is not
+// occupied (not a map this file can hold).
+std::vector<uint8_t> terrain_bits(const VoxelMap& map) {
+  std::vector<uint8_t> bits((map.occupied.size() + 7) / 8, 0);
+  size_t i = 0;
+  for (const VoxelKey& t : map.terrain) {
+    while (i < map.occupied.size() && map.occupied[i] != t) ++i;
+    if (i == map.occupied.size()) return {};
+    bits[i / 8] |= static_cast<uint8_t>(1u << (i % 8));
+    ++i;
+  }
+  return bits;
 }
 
 std::optional<VoxelMap> read_entry(const fs::path& path, const WorldCacheKey& key,
@@ -84,24 +103,39 @@ std::optional<VoxelMap> read_entry(const fs::path& path, const WorldCacheKey& ke
   if (!in) return std::nullopt;
   Header h;
   in.read(reinterpret_cast<char*>(&h), sizeof(h));
-  const uint64_t expected_bytes = sizeof(Header) + 12 * (h.occupied + h.terrain);
   std::error_code ec;
   const uintmax_t file_bytes = fs::file_size(path, ec);
   if (!in || h.magic != kMagic || h.name_hash != key.name_hash || h.check_hash != key.check_hash ||
       h.content_bytes != key.content_bytes ||
       std::memcmp(&h.resolution_m, &resolution_m, sizeof(double)) != 0 || ec ||
-      file_bytes != expected_bytes) {
+      h.runs > h.occupied || file_bytes != entry_bytes(h)) {
     return std::nullopt;
   }
+  std::vector<int32_t> runs(4 * h.runs);
+  std::vector<uint8_t> bits((h.occupied + 7) / 8);
+  in.read(reinterpret_cast<char*>(runs.data()), static_cast<std::streamsize>(runs.size() * 4));
+  in.read(reinterpret_cast<char*>(bits.data()), static_cast<std::streamsize>(bits.size()));
+  if (!in) return std::nullopt;
   VoxelMap map;
   map.resolution_m = h.resolution_m;
-  if (!read_keys(in, h.occupied, &map.occupied) || !read_keys(in, h.terrain, &map.terrain)) {
-    return std::nullopt;
+  map.occupied.reserve(h.occupied);
+  for (size_t r = 0; r < h.runs; ++r) {
+    const int32_t* run = &runs[4 * r];
+    if (run[3] < 1 || map.occupied.size() + run[3] > h.occupied) return std::nullopt;
+    for (int32_t z = 0; z < run[3]; ++z) map.occupied.emplace_back(run[0], run[1], run[2] + z);
   }
+  if (map.occupied.size() != h.occupied) return std::nullopt;
+  for (size_t i = 0; i < map.occupied.size(); ++i) {
+    if (bits[i / 8] & (1u << (i % 8))) map.terrain.push_back(map.occupied[i]);
+  }
+  if (map.terrain.size() != h.terrain) return std::nullopt;
   return map;
 }
 
 void write_entry(const fs::path& path, const WorldCacheKey& key, const VoxelMap& map) {
+  const std::vector<uint8_t> bits = terrain_bits(map);
+  if (bits.empty() && !map.occupied.empty()) return;
+  const std::vector<int32_t> runs = runs_of(map.occupied);
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
   const fs::path tmp = path.string() + ".tmp." + std::to_string(getpid());
@@ -113,10 +147,13 @@ void write_entry(const fs::path& path, const WorldCacheKey& key, const VoxelMap&
     h.content_bytes = key.content_bytes;
     h.resolution_m = map.resolution_m;
     h.occupied = map.occupied.size();
+    h.runs = runs.size() / 4;
     h.terrain = map.terrain.size();
     out.write(reinterpret_cast<const char*>(&h), sizeof(h));
-    write_keys(out, map.occupied);
-    write_keys(out, map.terrain);
+    out.write(reinterpret_cast<const char*>(runs.data()),
+              static_cast<std::streamsize>(runs.size() * 4));
+    out.write(reinterpret_cast<const char*>(bits.data()),
+              static_cast<std::streamsize>(bits.size()));
     out.flush();
     if (out) {
       out.close();
@@ -127,6 +164,30 @@ void write_entry(const fs::path& path, const WorldCacheKey& key, const VoxelMap&
   fs::remove(tmp, ec);
   spdlog::warn("world cache: {} not written (the trial goes on without it)", path.string());
 }
+
+// An exclusive flock on <entry>.lock for the life of the object; not held (and not waited
+// for) when the lock file cannot be opened.
+class EntryLock {
+ public:
+  explicit EntryLock(const fs::path& entry) {
+    std::error_code ec;
+    fs::create_directories(entry.parent_path(), ec);
+    fd_ = open((entry.string() + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ >= 0 && flock(fd_, LOCK_EX) != 0) {
+      close(fd_);
+      fd_ = -1;
+    }
+  }
+  ~EntryLock() {
+    if (fd_ >= 0) close(fd_);  // releases the lock
+  }
+  EntryLock(const EntryLock&) = delete;
+  EntryLock& operator=(const EntryLock&) = delete;
+  bool held() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace
 
@@ -155,6 +216,15 @@ VoxelMap cached_oracle_voxel_map(const std::vector<TriangleMesh>& meshes, double
   if (std::optional<VoxelMap> cached = read_entry(path, key, resolution_m)) {
     if (use != nullptr) *use = WorldCacheUse::kRead;
     return std::move(*cached);
+  }
+  // Trials of the same scene often start together: one builds while the others wait for its
+  // entry rather than build the same map beside it.
+  const EntryLock lock(path);
+  if (lock.held()) {
+    if (std::optional<VoxelMap> cached = read_entry(path, key, resolution_m)) {
+      if (use != nullptr) *use = WorldCacheUse::kRead;
+      return std::move(*cached);
+    }
   }
   VoxelMap map = oracle_voxel_map(meshes, resolution_m);
   write_entry(path, key, map);

@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 
 namespace fs = std::filesystem;
 
@@ -69,6 +71,7 @@ TEST_F(WorldCache, ReadBackEqualsTheBuiltMapAndOtherContentIsAnotherEntry) {
   EXPECT_EQ(use, WorldCacheUse::kBuilt);
   size_t entries = 0;
   for (const auto& e : fs::directory_iterator(dir_)) {
+    if (e.path().extension() == ".lock") continue;
     EXPECT_EQ(e.path().extension(), ".map") << e.path();  // no temporary left behind
     ++entries;
   }
@@ -79,7 +82,13 @@ TEST_F(WorldCache, ADamagedEntryIsRebuiltNotTrusted) {
   const std::vector<TriangleMesh> meshes = site(0.5);
   const VoxelMap built = oracle_voxel_map(meshes, 0.1);
   cached_oracle_voxel_map(meshes, 0.1, dir_.string());
-  const fs::path entry = fs::directory_iterator(dir_)->path();
+  const fs::path entry = dir_ / ("oracle-" + [&] {
+                           std::ostringstream hex;
+                           hex << std::hex << std::setw(16) << std::setfill('0')
+                               << oracle_map_key(meshes, 0.1).name_hash;
+                           return hex.str();
+                         }() + ".map");
+  ASSERT_TRUE(fs::exists(entry));
   const uintmax_t bytes = fs::file_size(entry);
   WorldCacheUse use = WorldCacheUse::kNone;
 
