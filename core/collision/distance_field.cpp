@@ -133,26 +133,31 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
   for (int a = 0; a < 3; ++a) origin_[a] = static_cast<float>(origin_key_(a) * res_);
 
   const size_t total = static_cast<size_t>(nx_) * ny_ * nz_;
-  // Exact squared distances [cells^2] and nearest occupied cell, one axis at a time.
-  std::vector<float> d2(total, kInf);
-  std::vector<int32_t> nearest(total, -1);
-  for (const VoxelKey& k : occupied) {
-    const size_t i =
-        index(k.x() - origin_key_.x(), k.y() - origin_key_.y(), k.z() - origin_key_.z());
-    d2[i] = 0.0f;
-    nearest[i] = static_cast<int32_t>(i);
-  }
   const int n_max = std::max({nx_, ny_, nz_});
   Lines lines(n_max);
   const size_t sx = 1, sy = static_cast<size_t>(nx_), sz = static_cast<size_t>(nx_) * ny_;
-  for (int iz = 0; iz < nz_; ++iz) {
-    for (int iy = 0; iy < ny_; ++iy) lines.run(&d2, &nearest, index(0, iy, iz), sx, nx_);
-  }
-  for (int iz = 0; iz < nz_; ++iz) {
-    for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, 0, iz), sy, ny_);
-  }
-  for (int iy = 0; iy < ny_; ++iy) {
-    for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
+  // Exact squared distances [cells^2] and nearest occupied cell, one axis at a time: only for
+  // nearest() (the stored values come from the box transform below).
+  std::vector<float> d2;
+  std::vector<int32_t> nearest;
+  if (options.store_nearest) {
+    d2.assign(total, kInf);
+    nearest.assign(total, -1);
+    for (const VoxelKey& k : occupied) {
+      const size_t i =
+          index(k.x() - origin_key_.x(), k.y() - origin_key_.y(), k.z() - origin_key_.z());
+      d2[i] = 0.0f;
+      nearest[i] = static_cast<int32_t>(i);
+    }
+    for (int iz = 0; iz < nz_; ++iz) {
+      for (int iy = 0; iy < ny_; ++iy) lines.run(&d2, &nearest, index(0, iy, iz), sx, nx_);
+    }
+    for (int iz = 0; iz < nz_; ++iz) {
+      for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, 0, iz), sy, ny_);
+    }
+    for (int iy = 0; iy < ny_; ++iy) {
+      for (int ix = 0; ix < nx_; ++ix) lines.run(&d2, &nearest, index(ix, iy, 0), sz, nz_);
+    }
   }
   // Squared distances [cells^2] from every cell centre to the nearest occupied voxel's box.
   std::vector<float> box2(total, kInf);
@@ -181,14 +186,17 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
     for (int iy = 0; iy < ny_; ++iy) {
       for (int ix = 0; ix < nx_; ++ix) {
         const size_t i = index(ix, iy, iz);
-        const double d_m = std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_);
         const double box_m = std::min(cap_m, std::sqrt(static_cast<double>(box2[i])) * res_);
         // Rounded down: never above the truth (box2 holds sums of quarter cells^2, exact).
         const auto v = static_cast<uint16_t>(std::floor(1000.0 * box_m));
         values_mm_[brick_index(ix, iy, iz)] = v;
         uint16_t& c = coarse_mm_[coarse_index(ix, iy, iz)];
         c = std::min(c, v);
-        if (d_m >= cap_m) nearest[i] = -1;  // beyond the cap nearest() answers "far"
+        // Beyond the cap nearest() answers "far".
+        if (options.store_nearest &&
+            std::min(cap_m, std::sqrt(static_cast<double>(d2[i])) * res_) >= cap_m) {
+          nearest[i] = -1;
+        }
       }
     }
   }

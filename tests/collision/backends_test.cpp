@@ -265,6 +265,27 @@ TEST(DistanceField, IsALowerBoundAndFindsTheNearestVoxel) {
   EXPECT_GT(far, 100);  // the test reaches beyond the cap
 }
 
+// Without nearest() the field skips the centre transform; its bounds are the same bit for bit.
+TEST(DistanceField, WithoutNearestTheSameBounds) {
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> key(-15, 15);
+  std::vector<VoxelKey> occupied;
+  for (int i = 0; i < 100; ++i) occupied.emplace_back(key(rng), key(rng), key(rng) / 2);
+  sort_unique(&occupied);
+  DistanceFieldOptions options;
+  options.max_distance_m = 1.0;
+  const DistanceField with(occupied, kRes, options);
+  options.store_nearest = false;
+  const DistanceField without(occupied, kRes, options);
+  std::uniform_real_distribution<float> coord(-2.5f, 2.5f);
+  for (int i = 0; i < 5000; ++i) {
+    const float x = coord(rng), y = coord(rng), z = coord(rng);
+    ASSERT_EQ(with.lower_bound(x, y, z), without.lower_bound(x, y, z)) << x << " " << y << " " << z;
+    ASSERT_EQ(with.sphere_state(x, y, z, 0.3f, 50), without.sphere_state(x, y, z, 0.3f, 50));
+  }
+  EXPECT_TRUE(without.nearest(Eigen::Vector3d::Zero()).far);
+}
+
 // The field's value at a cell centre is the exact distance to the nearest voxel box (rounded
 // down to a millimetre), not a centre distance less a voxel bound: the bound the fast checker's
 // leaves are tested against.
