@@ -3,6 +3,7 @@
 #include "bench/trial/world_cache.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -107,6 +108,27 @@ TEST_F(WorldCache, ADamagedEntryIsRebuiltNotTrusted) {
   EXPECT_EQ(use, WorldCacheUse::kBuilt);
   expect_same(cached_oracle_voxel_map(meshes, 0.1, dir_.string(), &use), built);
   EXPECT_EQ(use, WorldCacheUse::kRead);
+}
+
+// Two trials of one scene at once (as --jobs 2 starts them): one builds, the other reads.
+TEST_F(WorldCache, TrialsStartingTogetherBuildOnce) {
+  const std::vector<TriangleMesh> meshes = site(0.5);
+  const VoxelMap built = oracle_voxel_map(meshes, 0.1);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    WorldCacheUse use = WorldCacheUse::kNone;
+    const VoxelMap map = cached_oracle_voxel_map(meshes, 0.1, dir_.string(), &use);
+    const bool same = map.occupied == built.occupied && map.terrain == built.terrain;
+    _exit(!same ? 3 : use == WorldCacheUse::kBuilt ? 1 : 0);
+  }
+  WorldCacheUse use = WorldCacheUse::kNone;
+  expect_same(cached_oracle_voxel_map(meshes, 0.1, dir_.string(), &use), built);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_NE(WEXITSTATUS(status), 3) << "the child's map differs";
+  EXPECT_EQ((use == WorldCacheUse::kBuilt ? 1 : 0) + WEXITSTATUS(status), 1);
 }
 
 }  // namespace
