@@ -16,6 +16,8 @@
 #include "bench/trial/perturbation_json.h"
 #include "bench/trial/trial_execution.h"
 #include "bench/trial/trial_result.h"
+#include "bench/trial/world_cache.h"
+#include "core/collision/clearance_bound.h"
 #include "core/collision/confirmed_world.h"
 #include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
@@ -57,8 +59,11 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
   PathCheck out;
   if (path.empty()) return out;
   const Trajectory dense = path.resample(dt);
-  // Clearance is a distance query per shape: sample it ten times more coarsely.
+  // Clearance is a distance query per shape: sample it ten times more coarsely, and only where
+  // the bound from the last computed sample does not keep it above the minimum so far
+  // (clearance_bound.h), so the minimum is the one of every sample computed.
   const int clearance_every = 10;
+  BoundedClearance clearance(world, phase.allow);
   for (int i = 0; i < dense.size(); ++i) {
     const Eigen::Vector4d q = dense.ys().row(i).transpose();
     const Eigen::Vector4d qd = dense.yds().row(i).transpose();
@@ -76,7 +81,8 @@ PathCheck check_path(const Backhoe& robot, const CollisionWorld& world, const Ph
       }
     }
     if (i % clearance_every == 0 || i + 1 == dense.size()) {
-      out.min_clearance_m = std::min(out.min_clearance_m, world.clearance(q, phase.allow));
+      const BoundedClearanceValue c = clearance.at(q, out.min_clearance_m);
+      if (c.exact) out.min_clearance_m = std::min(out.min_clearance_m, c.value_m);
     }
   }
   return out;
@@ -447,6 +453,16 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
   return map;
 }
 
+// The scene's oracle voxel map, read from the run's world cache when another trial of the same
+// scene content built it (world_cache.h).
+VoxelMap oracle_map(const Scene& scene, const RunOptions& options) {
+  WorldCacheUse use = WorldCacheUse::kNone;
+  VoxelMap map = cached_oracle_voxel_map(scene_meshes(scene), options.map_resolution_m,
+                                         options.world_cache_dir, &use);
+  if (use == WorldCacheUse::kRead) spdlog::info("oracle voxel map read from the world cache");
+  return map;
+}
+
 std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const Scene& scene,
                                                    const TaskSequencer& sequencer,
                                                    const RunOptions& options,
@@ -458,8 +474,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
     // The fast checker on the scene's oracle map in front of the exact scene (confirmed_world.h).
     world->map = std::make_unique<ConfirmedWorld>(
         world->exact,
-        std::make_shared<FastWorld>(robot, scene.robot.X_WB,
-                                    oracle_voxel_map(scene, options.map_resolution_m)));
+        std::make_shared<FastWorld>(robot, scene.robot.X_WB, oracle_map(scene, options)));
   } else if (options.backend == CollisionBackend::kFast ||
              options.backend == CollisionBackend::kOctree) {
     VoxelMap map;
@@ -473,7 +488,7 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
       world->mapping->unknown = unknown_space_spec(robot, scene, sequencer, options, settings);
       map = perceived_map(robot, scene, options, out_dir, goal_prior, world.get());
     } else {
-      map = oracle_voxel_map(scene, options.map_resolution_m);
+      map = oracle_map(scene, options);
     }
     world->map = map_world(robot, scene, options, std::move(map));
   }
