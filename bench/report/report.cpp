@@ -727,24 +727,40 @@ std::string group_table(const Experiment& e) {
   return md;
 }
 
+// The paired difference of success rates, DMP - baseline, in percentage points with Newcombe's
+// 95 % interval: "+78 [34, 94]".
+std::string rate_difference_text(const Paired& p) {
+  const size_t both = p.success_a - p.only_a;
+  const size_t neither = p.pairs - p.success_a - p.only_b;
+  const Interval ci = paired_difference_interval(both, p.only_a, p.only_b, neither);
+  const double d = (static_cast<double>(p.success_a) - static_cast<double>(p.success_b)) /
+                   static_cast<double>(p.pairs);
+  const auto pp = [](double v) { return static_cast<long>(std::lround(100.0 * v)); };
+  return fmt::format("{:+d} [{}, {}]", pp(d), pp(ci.lo), pp(ci.hi));
+}
+
 std::string paired_table(const Experiment& e, const std::vector<Paired>& paired) {
   std::string md = fmt::format(
-      "| DMP | baseline | pairs | {} DMP / baseline | only DMP / only baseline | McNemar p | "
-      "time pairs | median time DMP - baseline [s] | Wilcoxon p (time) | cycle pairs | median "
-      "cycle DMP - baseline [s] | Wilcoxon p (cycle) |\n|---|---|---|---|---|---|---|---|---|---"
-      "|---|---|\n",
+      "| DMP | baseline | pairs | {} DMP / baseline | only DMP / only baseline | difference "
+      "[pp] | McNemar p | time pairs | median time DMP - baseline [s] | Wilcoxon p (time) | r "
+      "(time) | cycle pairs | median cycle DMP - baseline [s] | Wilcoxon p (cycle) | r (cycle) "
+      "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
       e.executed ? "executed ok" : "path valid");
   const auto test = [](const std::optional<WilcoxonResult>& w) {
     if (!w) return std::string("-");
     if (w->n == 0) return std::string("1 (no differences)");
     return p_text(w->p) + (w->exact ? " (exact)" : " (normal)");
   };
+  const auto effect = [](const std::optional<WilcoxonResult>& w) {
+    return w && w->n > 0 ? fmt::format("{:+.2f}", w->rank_biserial) : std::string("-");
+  };
   for (const Paired& p : paired) {
-    md += fmt::format("| {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                      md_text(p.a), md_text(p.b), p.pairs, p.success_a, p.success_b, p.only_a,
-                      p.only_b, p_text(p.mcnemar_p), p.time_pairs,
-                      p.time_diff ? num(*p.time_diff) : "-", test(p.time), p.cycle_pairs,
-                      p.cycle_diff ? num(*p.cycle_diff) : "-", test(p.cycle));
+    md += fmt::format(
+        "| {} | {} | {} | {} / {} | {} / {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+        md_text(p.a), md_text(p.b), p.pairs, p.success_a, p.success_b, p.only_a, p.only_b,
+        rate_difference_text(p), p_text(p.mcnemar_p), p.time_pairs,
+        p.time_diff ? num(*p.time_diff) : "-", test(p.time), effect(p.time), p.cycle_pairs,
+        p.cycle_diff ? num(*p.cycle_diff) : "-", test(p.cycle), effect(p.cycle));
   }
   return md;
 }
@@ -918,8 +934,11 @@ std::string report_header(const fs::path& dir, const json& experiment,
       "comparisons use the seeds both planners ran: McNemar's exact test on success, Wilcoxon's "
       "signed-rank test on the planning and cycle times of the pairs where both got there (exact "
       "up to 50 pairs without ties or zero differences, else the normal approximation with tie "
-      "and continuity corrections). p-values are two-sided and not corrected for the number of "
-      "comparisons.\n\n",
+      "and continuity corrections). Effect sizes: the difference of the success rates, DMP - "
+      "baseline in percentage points, with Newcombe's 95 % interval for paired proportions "
+      "(method 10); r, the matched-pairs rank-biserial correlation of the time differences "
+      "(+1: the DMP's is longer in every pair, -1: shorter in every pair). p-values are two-sided "
+      "and not corrected for the number of comparisons.\n\n",
       options.resamples, options.seed);
   if (!executed) {
     md +=

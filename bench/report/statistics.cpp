@@ -25,6 +25,32 @@ Interval wilson_interval(size_t successes, size_t trials, double z) {
           successes == trials ? 1.0 : std::min(1.0, centre + half)};
 }
 
+Interval paired_difference_interval(size_t both, size_t only_a, size_t only_b, size_t neither,
+                                    double z) {
+  const size_t pairs = both + only_a + only_b + neither;
+  if (pairs == 0) throw std::invalid_argument("paired_difference_interval: no pairs");
+  const double n = static_cast<double>(pairs);
+  const double p1 = static_cast<double>(both + only_a) / n;
+  const double p2 = static_cast<double>(both + only_b) / n;
+  const Interval w1 = wilson_interval(both + only_a, pairs, z);
+  const Interval w2 = wilson_interval(both + only_b, pairs, z);
+  const double margins = static_cast<double>(both + only_a) *
+                         static_cast<double>(only_b + neither) *
+                         static_cast<double>(both + only_b) * static_cast<double>(only_a + neither);
+  const double cross = static_cast<double>(both) * static_cast<double>(neither) -
+                       static_cast<double>(only_a) * static_cast<double>(only_b);
+  const double corrected = cross > n / 2.0 ? cross - n / 2.0 : cross < 0.0 ? cross : 0.0;
+  const double phi = margins > 0.0 ? corrected / std::sqrt(margins) : 0.0;
+  const double d = p1 - p2;
+  const double lo =
+      d - std::sqrt((p1 - w1.lo) * (p1 - w1.lo) - 2.0 * phi * (p1 - w1.lo) * (w2.hi - p2) +
+                    (w2.hi - p2) * (w2.hi - p2));
+  const double hi =
+      d + std::sqrt((p2 - w2.lo) * (p2 - w2.lo) - 2.0 * phi * (p2 - w2.lo) * (w1.hi - p1) +
+                    (w1.hi - p1) * (w1.hi - p1));
+  return {std::max(-1.0, lo), std::min(1.0, hi)};
+}
+
 double quantile(std::vector<double> values, double q) {
   if (values.empty()) throw std::invalid_argument("quantile: no values");
   std::sort(values.begin(), values.end());
@@ -104,6 +130,7 @@ WilcoxonResult wilcoxon_signed_rank(const std::vector<double>& x, const std::vec
   double r_plus = 0.0, r_minus = 0.0;
   for (size_t i = 0; i < d.size(); ++i) (d[i] > 0 ? r_plus : r_minus) += rank[i];
   r.statistic = std::min(r_plus, r_minus);
+  r.rank_biserial = (r_plus - r_minus) / (r_plus + r_minus);
   const double n = static_cast<double>(d.size());
   r.exact = x.size() <= 50 && zeros == 0 && tie_term == 0.0;
   if (r.exact) {

@@ -39,6 +39,17 @@ double quantile(std::vector<double> values, double q);
 Interval bootstrap_median_interval(const std::vector<double>& values, uint64_t seed,
                                    size_t resamples = 2000, double level = 0.95);
 
+/// Newcombe's interval of the difference of two paired proportions, p_A - p_B (R. G. Newcombe,
+/// "Improved confidence intervals for the difference between binomial proportions based on
+/// paired data", Statistics in Medicine 17, 1998, method 10): the Wilson intervals of both
+/// marginal proportions combined through the pairs' correlation phi (continuity-corrected: phi's
+/// numerator both*neither - only_a*only_b less n/2 when above n/2, 0 between 0 and n/2; phi 0 when
+/// a margin is empty). `both` pairs where A and B succeeded, `only_a` where only A did, `only_b`
+/// where only B did, `neither` where both failed; their sum must be positive (throws
+/// std::invalid_argument otherwise). Newcombe's example 36, 12, 2, 0 gives 0.0569 to 0.3404.
+Interval paired_difference_interval(size_t both, size_t only_a, size_t only_b, size_t neither,
+                                    double z = kZ95);
+
 /// McNemar's exact test on paired successes: the two-sided binomial test (p = 1/2) on the
 /// discordant pairs, `only_a` pairs where A succeeded and B failed and `only_b` the reverse.
 /// p = min(1, 2 * P(X <= min(only_a, only_b))), X ~ Bin(only_a + only_b, 1/2); 1 with no
@@ -52,6 +63,10 @@ struct WilcoxonResult {
   double statistic = 0.0;  ///< min(R+, R-), scipy's two-sided statistic
   double p = 1.0;          ///< two-sided p-value
   bool exact = false;      ///< exact null distribution (else the normal approximation)
+  /// The matched-pairs rank-biserial correlation (R+ - R-) / (R+ + R-) of x - y, in [-1, 1]: the
+  /// effect size beside p (Kerby, "The simple difference formula", Comprehensive Psychology 3,
+  /// 2014); -1 when every x is below its y. 0 with no nonzero difference.
+  double rank_biserial = 0.0;
 };
 /// Exact when there are at most 50 pairs, no zero and no tied |difference| (scipy's "exact"
 /// mode); otherwise the normal approximation on the nonzero differences with the tie correction

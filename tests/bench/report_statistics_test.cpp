@@ -52,6 +52,29 @@ TEST(ReportStatistics, WilcoxonExactMatchesTheTextbookAndScipy) {
   EXPECT_NEAR(r.p, 0.0390625, 1e-12);
   // Swapping the samples changes nothing two-sided.
   EXPECT_NEAR(wilcoxon_signed_rank(y, x).p, r.p, 1e-15);
+  // The effect size: R+ = 40, R- = 5, (40 - 5) / 45; swapped, its negative.
+  EXPECT_NEAR(r.rank_biserial, 35.0 / 45.0, 1e-15);
+  EXPECT_NEAR(wilcoxon_signed_rank(y, x).rank_biserial, -35.0 / 45.0, 1e-15);
+}
+
+TEST(ReportStatistics, PairedDifferenceIntervalIsNewcombesMethod10) {
+  // Newcombe (1998), paired data, example (a): 36 pairs both, 12 only A, 2 only B, 0 neither;
+  // difference 0.2, method 10: 0.0569 to 0.3404.
+  const Interval a = paired_difference_interval(36, 12, 2, 0);
+  EXPECT_NEAR(a.lo, 0.0569, 5e-5);
+  EXPECT_NEAR(a.hi, 0.3404, 5e-5);
+  // A and B swapped: the interval of the negative difference.
+  const Interval b = paired_difference_interval(36, 2, 12, 0);
+  EXPECT_NEAR(b.lo, -a.hi, 1e-12);
+  EXPECT_NEAR(b.hi, -a.lo, 1e-12);
+  // Every pair concordant: centred on 0; every pair A only: up to 1, and above 0.
+  const Interval same = paired_difference_interval(5, 0, 0, 0);
+  EXPECT_NEAR(same.lo, -same.hi, 1e-12);
+  EXPECT_GT(same.hi, 0.0);
+  const Interval only_a = paired_difference_interval(0, 5, 0, 0);
+  EXPECT_DOUBLE_EQ(only_a.hi, 1.0);
+  EXPECT_GT(only_a.lo, 0.0);
+  EXPECT_THROW(paired_difference_interval(0, 0, 0, 0), std::invalid_argument);
 }
 
 TEST(ReportStatistics, WilcoxonNormalApproximationWithTiesZerosAndContinuityMatchesScipy) {

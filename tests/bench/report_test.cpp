@@ -118,9 +118,12 @@ void expect_tables(const std::string& md) {
   // Paired: 9 pairs, 9 / 2 executed ok, 7 / 0 discordant, McNemar p = 0.015625; Wilcoxon on the
   // planning times exact p = 0.0390625 (median difference 0.49 s); on the cycle times every
   // difference is positive: exact p = 2 / 2^9 = 0.00390625.
-  EXPECT_THAT(md, HasSubstr("| dmp | rrt | 9 | 9 / 2 | 7 / 0 | 0.0156 | 9 | 0.49 | 0.0391 (exact) "
-                            "| 9 | 9.5 | 0.00391 (exact) |"));
-  EXPECT_THAT(md, HasSubstr("| dmp | rrt | 9 | 5 / 9 | 0 / 4 | 0.125 |"));
+  // Effect sizes: 7 of 9 pairs only dmp, +78 pp with Newcombe's method-10 interval [34, 94];
+  // rank-biserial r: R- = 5 of 45 on the planning times ((40 - 5) / 45 = +0.78), every cycle
+  // difference positive (+1).
+  EXPECT_THAT(md, HasSubstr("| dmp | rrt | 9 | 9 / 2 | 7 / 0 | +78 [34, 94] | 0.0156 | 9 | 0.49 | "
+                            "0.0391 (exact) | +0.78 | 9 | 9.5 | 0.00391 (exact) | +1.00 |"));
+  EXPECT_THAT(md, HasSubstr("| dmp | rrt | 9 | 5 / 9 | 0 / 4 | -44 [-73, -5] | 0.125 |"));
 }
 
 TEST_F(Report, TablesIntervalsPairedTestsFiguresAndFailurePagesPerExperiment) {
