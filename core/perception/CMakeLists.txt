@@ -16,7 +16,7 @@ find_library(BACKHOE_OPENCV_CALIB3D opencv_calib3d REQUIRED)
 
 backhoe_add_library(perception
   SOURCES ray_caster.cpp sensors.cpp pipeline.cpp map_accuracy.cpp semantics.cpp faults.cpp
-    trial_perception.cpp unknown_space.cpp
+    trial_perception.cpp unknown_space.cpp voxel_downsample.cpp
   DEPS backhoe::scene backhoe::robot)
 target_include_directories(backhoe_perception SYSTEM PRIVATE
   ${PCL_INCLUDE_DIRS} ${BACKHOE_OPENCV_INCLUDE_DIR} ${OCTOMAP_INCLUDE_DIRS})

@@ -17,9 +17,9 @@
 #include <optional>
 #include <sstream>
 #include <stdexcept>
-#include <unordered_set>
 
 #include "core/io/atomic_write.h"
+#include "core/perception/voxel_downsample.h"
 
 namespace backhoe {
 
@@ -201,10 +201,78 @@ InsertStats PerceptionMap::insert(const FusedCloud& clouds) {
 
 namespace {
 
+// A set of 64-bit values by open addressing (linear probing, splitmix64's finaliser as the
+// hash), sized for `expected` inserts and grown at half load. One frame inserts ~10^4 keys:
+// std::unordered_set's node per key (OctoMap's KeySet) was a malloc per insert.
+class FlatSet {
+ public:
+  explicit FlatSet(size_t expected) {
+    size_t cap = 16;
+    while (cap < 2 * expected) cap *= 2;
+    slots_.assign(cap, kEmpty);
+  }
+  /// True when `v` was not in the set yet.
+  bool insert(uint64_t v) {
+    if (v == kEmpty) {
+      const bool fresh = !has_empty_;
+      has_empty_ = true;
+      return fresh;
+    }
+    if (2 * (size_ + 1) > slots_.size()) grow();
+    return place(v);
+  }
+  bool contains(uint64_t v) const {
+    if (v == kEmpty) return has_empty_;
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = hash(v) & mask;; i = (i + 1) & mask) {
+      if (slots_[i] == v) return true;
+      if (slots_[i] == kEmpty) return false;
+    }
+  }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+  static size_t hash(uint64_t x) {
+    x ^= x >> 30;
+    x *= 0xbf58476d1ce4e5b9ull;
+    x ^= x >> 27;
+    x *= 0x94d049bb133111ebull;
+    x ^= x >> 31;
+    return static_cast<size_t>(x);
+  }
+  bool place(uint64_t v) {
+    const size_t mask = slots_.size() - 1;
+    for (size_t i = hash(v) & mask;; i = (i + 1) & mask) {
+      if (slots_[i] == v) return false;
+      if (slots_[i] == kEmpty) {
+        slots_[i] = v;
+        ++size_;
+        return true;
+      }
+    }
+  }
+  void grow() {
+    std::vector<uint64_t> old(slots_.size() * 2, kEmpty);
+    old.swap(slots_);
+    size_ = 0;
+    for (uint64_t v : old) {
+      if (v != kEmpty) place(v);
+    }
+  }
+  std::vector<uint64_t> slots_;
+  size_t size_ = 0;
+  bool has_empty_ = false;
+};
+
+uint64_t packed(const octomap::OcTreeKey& k) {
+  return static_cast<uint64_t>(k[0]) | static_cast<uint64_t>(k[1]) << 16 |
+         static_cast<uint64_t>(k[2]) << 32;
+}
+
 // The end voxels of a scan (occupied, once each, in the cloud's order) and the end of each
 // free-space ray, with the key box of the ray ends and the origin.
 struct ScanEnds {
-  octomap::KeySet occupied_set;
+  FlatSet occupied_set{0};
   std::vector<octomap::OcTreeKey> occupied_cells;
   std::vector<octomap::point3d> ray_ends;
   octomap::OcTreeKey lo, hi;
@@ -220,14 +288,10 @@ struct RayLimits {
 ScanEnds collect_scan_ends(const octomap::OcTree& tree, const SensorCloud& cloud,
                            const octomap::point3d& origin, const octomap::OcTreeKey& origin_key,
                            const RayLimits& limits, InsertStats* stats) {
-  struct CellHash {
-    size_t operator()(const Eigen::Vector3i& k) const {
-      return static_cast<size_t>(k.x()) * 73856093u ^ static_cast<size_t>(k.y()) * 19349663u ^
-             static_cast<size_t>(k.z()) * 83492791u;
-    }
-  };
-  std::unordered_set<Eigen::Vector3i, CellHash> ray_cells;
+  // The free-ray cells, packed: 21 bits per axis (cells of >= 1 cm within +-10 km).
+  FlatSet ray_cells(cloud.points_W.size() / 4);
   ScanEnds ends;
+  ends.occupied_set = FlatSet(cloud.points_W.size());
   ends.ray_ends.reserve(cloud.points_W.size());
   ends.occupied_cells.reserve(cloud.points_W.size());
   ends.lo = ends.hi = origin_key;
@@ -252,7 +316,7 @@ ScanEnds collect_scan_ends(const octomap::OcTree& tree, const SensorCloud& cloud
     } else if (!free_only) {
       octomap::OcTreeKey key;
       if (tree.coordToKeyChecked(p, key)) {
-        if (!ends.occupied_set.insert(key).second) continue;
+        if (!ends.occupied_set.insert(packed(key))) continue;
         ends.occupied_cells.push_back(key);
       }
     }
@@ -260,10 +324,12 @@ ScanEnds collect_scan_ends(const octomap::OcTree& tree, const SensorCloud& cloud
       ray_end = origin + d * static_cast<float>(limits.free_range_m / len);
     }
     if (limits.inv_leaf > 0.0) {
-      const Eigen::Vector3i cell(static_cast<int>(std::floor(ray_end.x() * limits.inv_leaf)),
-                                 static_cast<int>(std::floor(ray_end.y() * limits.inv_leaf)),
-                                 static_cast<int>(std::floor(ray_end.z() * limits.inv_leaf)));
-      if (!ray_cells.insert(cell).second) continue;
+      uint64_t cell = 0;
+      for (int a = 0; a < 3; ++a) {
+        const auto c = static_cast<int64_t>(std::floor(ray_end(a) * limits.inv_leaf));
+        cell |= (static_cast<uint64_t>(c) & 0x1FFFFFu) << (21 * a);
+      }
+      if (!ray_cells.insert(cell)) continue;
     }
     octomap::OcTreeKey end_key;
     if (!tree.coordToKeyChecked(ray_end, end_key)) continue;
@@ -306,6 +372,87 @@ struct FreeCells {
   std::vector<octomap::OcTreeKey> voxels, coarse;
 };
 
+// Continuous octree key coordinates: the key of a point is the floor of its coordinates here
+// (OctoMap's coordToKey: floor(p / resolution) + 2^15).
+class KeySpace {
+ public:
+  explicit KeySpace(const octomap::OcTree& tree)
+      : inv_(1.0 / tree.getResolution()), offset_(static_cast<double>(tree.coordToKey(0.0))) {}
+  Eigen::Vector3d at(const octomap::point3d& p) const {
+    return Eigen::Vector3d(p.x() * inv_ + offset_, p.y() * inv_ + offset_, p.z() * inv_ + offset_);
+  }
+
+ private:
+  double inv_, offset_;
+};
+
+// Amanatides and Woo's traversal: calls fn(cell, t0, t1) for every cell of `size` (key units)
+// that the segment a + t d, t in [ta, tb], crosses, in order, with the part of the segment in it.
+template <typename Fn>
+void walk_cells(const Eigen::Vector3d& a, const Eigen::Vector3d& d, double ta, double tb,
+                double size, Fn&& fn) {
+  const Eigen::Vector3d p = a + ta * d, q = a + tb * d;
+  int64_t cell[3], step[3];
+  double t_max[3], t_delta[3];
+  int64_t steps = 0;
+  for (int i = 0; i < 3; ++i) {
+    cell[i] = static_cast<int64_t>(std::floor(p[i] / size));
+    const auto last = static_cast<int64_t>(std::floor(q[i] / size));
+    steps += std::abs(last - cell[i]);
+    step[i] = d[i] > 0.0 ? 1 : (d[i] < 0.0 ? -1 : 0);
+    if (step[i] == 0) {
+      t_max[i] = t_delta[i] = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    const double boundary = static_cast<double>(cell[i] + (step[i] > 0 ? 1 : 0)) * size;
+    t_max[i] = (boundary - a[i]) / d[i];
+    t_delta[i] = size / std::abs(d[i]);
+  }
+  double t = ta;
+  for (int64_t s = 0;; ++s) {
+    const int axis =
+        t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+    const double t_next = std::min(t_max[axis], tb);
+    fn(cell, t, t_next);
+    if (s >= steps || t_max[axis] >= tb) break;
+    t = t_max[axis];
+    cell[axis] += step[axis];
+    t_max[axis] += t_delta[axis];
+  }
+}
+
+octomap::OcTreeKey key_of(const int64_t cell[3], int shift) {
+  auto c = [&](int i) {
+    return static_cast<octomap::key_type>(std::clamp<int64_t>(cell[i] << shift, 0, 0xFFFF));
+  };
+  return octomap::OcTreeKey(c(0), c(1), c(2));
+}
+
+// The free space of one ray from a to b (key space): voxel by voxel up to `coarse_from` voxels
+// from a, then cell by cell (2 x 2 x 2 voxels), walking the voxels only of the cells that
+// `coarse_state` does not carve as a whole (state 1). The end voxel is not freed by its own ray
+// (OctoMap's computeRayKeys). Walking the far part at the cells' size halves its steps.
+template <typename Visit, typename Whole>
+void carve_ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double coarse_from, Visit& visit,
+               Whole& carved_whole) {
+  const Eigen::Vector3d d = b - a;
+  const double len = d.norm();
+  if (!(len > 0.0)) return;
+  const octomap::OcTreeKey end(static_cast<octomap::key_type>(std::floor(b.x())),
+                               static_cast<octomap::key_type>(std::floor(b.y())),
+                               static_cast<octomap::key_type>(std::floor(b.z())));
+  auto voxel = [&](const int64_t cell[3], double, double) {
+    const octomap::OcTreeKey k = key_of(cell, 0);
+    if (k != end) visit(k);
+  };
+  const double t_coarse = std::min(1.0, coarse_from / len);
+  walk_cells(a, d, 0.0, t_coarse, 1.0, voxel);
+  if (t_coarse >= 1.0) return;
+  walk_cells(a, d, t_coarse, 1.0, 2.0, [&](const int64_t cell[3], double t0, double t1) {
+    if (!carved_whole(key_of(cell, 1))) walk_cells(a, d, t0, t1, 1.0, voxel);
+  });
+}
+
 // Second pass: the free voxels of every ray, each once, in ray order. A bit grid over the rays'
 // bounding box replaces OctoMap's hash set for the de-duplication (rays near the sensor share
 // most voxels, and hashing every step dominated the time). The occupied voxels inside the box are
@@ -343,39 +490,61 @@ FreeCells collect_free_cells(const octomap::OcTree& tree, const ScanEnds& ends,
     }
   }
   const unsigned coarse_depth = tree.getTreeDepth() - 1;
-  octomap::KeySet outside;  // never used in practice; keeps the de-duplication exact if it is
+  FlatSet outside(0);  // never used in practice; keeps the de-duplication exact if it is
   FreeCells free;
-  octomap::KeyRay ray;
-  for (const octomap::point3d& end : ends.ray_ends) {
-    if (!tree.computeRayKeys(origin, end, ray)) continue;
-    for (const octomap::OcTreeKey& k : ray) {
-      size_t ci = 0;
-      if (coarse && coarse_box.index(k, ci) && coarse_state[ci] != 2) {
-        if (coarse_state[ci] == 1) continue;  // carved as a whole already
-        const double dx = static_cast<double>(k[0]) - origin_key[0],
-                     dy = static_cast<double>(k[1]) - origin_key[1],
-                     dz = static_cast<double>(k[2]) - origin_key[2];
-        coarse_state[ci] = 2;  // voxel by voxel, unless the cell qualifies:
-        if (dx * dx + dy * dy + dz * dz > coarse_from_sq) {
-          // Beyond the range, and no finer detail in the map (the end points of this scan were
-          // marked above).
-          const octomap::OcTreeKey ck(k[0] & 0xFFFEu, k[1] & 0xFFFEu, k[2] & 0xFFFEu);
-          const octomap::OcTreeNode* node = tree.search(ck, coarse_depth);
-          if (!node || !tree.nodeHasChildren(node)) {
-            coarse_state[ci] = 1;
-            free.coarse.push_back(ck);
-            continue;
-          }
+  // One voxel of a ray: carved as part of its coarse cell or on its own, each once.
+  auto visit = [&](const octomap::OcTreeKey& k) {
+    size_t ci = 0, vi = 0;
+    if (coarse && coarse_box.index(k, ci) && coarse_state[ci] != 2) {
+      if (coarse_state[ci] == 1) return;  // carved as a whole already
+      const double dx = static_cast<double>(k[0]) - origin_key[0],
+                   dy = static_cast<double>(k[1]) - origin_key[1],
+                   dz = static_cast<double>(k[2]) - origin_key[2];
+      coarse_state[ci] = 2;  // voxel by voxel, unless the cell qualifies:
+      if (dx * dx + dy * dy + dz * dz > coarse_from_sq) {
+        // Beyond the range, and no finer detail in the map (the end points of this scan were
+        // marked above).
+        const octomap::OcTreeKey ck(k[0] & 0xFFFEu, k[1] & 0xFFFEu, k[2] & 0xFFFEu);
+        const octomap::OcTreeNode* node = tree.search(ck, coarse_depth);
+        if (!node || !tree.nodeHasChildren(node)) {
+          coarse_state[ci] = 1;
+          free.coarse.push_back(ck);
+          return;
         }
       }
-      if (voxel_box.index(k, index)) {
-        if (seen[index]) continue;
-        seen[index] = true;
-      } else if (!outside.insert(k).second || ends.occupied_set.count(k)) {
-        continue;
-      }
-      free.voxels.push_back(k);
     }
+    if (voxel_box.index(k, vi)) {
+      if (seen[vi]) return;
+      seen[vi] = true;
+    } else if (!outside.insert(packed(k)) || ends.occupied_set.contains(packed(k))) {
+      return;
+    }
+    free.voxels.push_back(k);
+  };
+  if (!coarse) {
+    octomap::KeyRay ray;
+    for (const octomap::point3d& end : ends.ray_ends) {
+      if (!tree.computeRayKeys(origin, end, ray)) continue;
+      for (const octomap::OcTreeKey& k : ray) visit(k);
+    }
+    return free;
+  }
+  // A cell the far part of a ray enters (beyond the coarse range): carved as a whole when it
+  // holds no end point of this scan and the map no finer detail, on its first visit.
+  auto carved_whole = [&](const octomap::OcTreeKey& ck) {
+    size_t ci = 0;
+    if (!coarse_box.index(ck, ci)) return false;
+    if (coarse_state[ci] == 0) {
+      const octomap::OcTreeNode* node = tree.search(ck, coarse_depth);
+      coarse_state[ci] = !node || !tree.nodeHasChildren(node) ? 1 : 2;
+      if (coarse_state[ci] == 1) free.coarse.push_back(ck);
+    }
+    return coarse_state[ci] == 1;
+  };
+  const KeySpace space(tree);
+  const Eigen::Vector3d a = space.at(origin);
+  for (const octomap::point3d& end : ends.ray_ends) {
+    carve_ray(a, space.at(end), coarse_from_voxels, visit, carved_whole);
   }
   return free;
 }
@@ -626,16 +795,36 @@ PerceptionMap PerceptionMap::read_bt(const std::string& path, const MapSettings&
 // ---------------------------------------------------------------------------------------------
 // Voxel grid and self filter
 
+namespace {
+
+SensorCloud without_points(const SensorCloud& c) {
+  SensorCloud reduced;
+  reduced.sensor = c.sensor;
+  reduced.origin_W = c.origin_W;
+  reduced.max_range_m = c.max_range_m;
+  reduced.range_sigma_m = c.range_sigma_m;
+  reduced.range_sigma_per_m2 = c.range_sigma_per_m2;
+  return reduced;
+}
+
+}  // namespace
+
 FusedCloud voxel_grid(const FusedCloud& cloud, double leaf_m) {
   check_resolution(leaf_m, "voxel grid leaf");
   FusedCloud out;
   for (const SensorCloud& c : cloud) {
-    SensorCloud reduced;
-    reduced.sensor = c.sensor;
-    reduced.origin_W = c.origin_W;
-    reduced.max_range_m = c.max_range_m;
-    reduced.range_sigma_m = c.range_sigma_m;
-    reduced.range_sigma_per_m2 = c.range_sigma_per_m2;
+    SensorCloud reduced = without_points(c);
+    reduced.points_W = voxel_downsample(c.points_W, static_cast<float>(leaf_m));
+    out.push_back(std::move(reduced));
+  }
+  return out;
+}
+
+FusedCloud voxel_grid_pcl(const FusedCloud& cloud, double leaf_m) {
+  check_resolution(leaf_m, "voxel grid leaf");
+  FusedCloud out;
+  for (const SensorCloud& c : cloud) {
+    SensorCloud reduced = without_points(c);
     pcl::PointCloud<pcl::PointXYZ>::Ptr in(new pcl::PointCloud<pcl::PointXYZ>);
     in->reserve(c.points_W.size());
     for (const Eigen::Vector3f& p : c.points_W) {

@@ -123,9 +123,13 @@ class PerceptionMap {
   double coarse_free_beyond_m_ = -1.0;
 };
 
-/// PCL VoxelGrid on each sensor's cloud (one centroid per occupied leaf of `leaf_m`); origins kept.
-/// Throws std::invalid_argument for a leaf that is not positive and finite.
+/// PCL VoxelGrid's downsample of each sensor's cloud (one centroid per occupied leaf of `leaf_m`),
+/// origins kept, computed by voxel_downsample (voxel_downsample.h: the same leaves, order and
+/// centroids as PCL, without its sort). Throws std::invalid_argument for a leaf that is not
+/// positive and finite.
 FusedCloud voxel_grid(const FusedCloud& cloud, double leaf_m);
+/// The same with pcl::VoxelGrid itself: the reference voxel_grid is tested and timed against.
+FusedCloud voxel_grid_pcl(const FusedCloud& cloud, double leaf_m);
 
 /// Removes the robot from the clouds at joint state q, with its collision shapes inflated by
 /// `padding_m`, by the two tests of robot_body_filter (ROS): the contains test (the point lies on

@@ -337,7 +337,20 @@ StereoPair render_stereo(const RayCaster& caster, const StereoSpec& spec,
   return pair;
 }
 
-DisparityImage match_stereo(const StereoPair& pair) {
+DisparitySearch disparity_search(const StereoSpec& spec, DisparityRange range) {
+  DisparitySearch search{0, spec.num_disparities};
+  if (range == DisparityRange::kSpec) return search;
+  // One below the range's: a surface beyond max_range then matches at the search's lower bound
+  // (StereoBM does not reject a minimum there), a depth disparity_to_cloud drops, instead of
+  // being pulled to the range's edge.
+  const double farthest = std::floor(spec.focal_px * spec.baseline_m / spec.max_range_m) - 1.0;
+  search.min_px = static_cast<int>(
+      std::clamp(farthest, 0.0, static_cast<double>(spec.num_disparities)));
+  search.count = std::max(16, (spec.num_disparities - search.min_px) / 16 * 16);
+  return search;
+}
+
+DisparityImage match_stereo(const StereoPair& pair, DisparityRange range) {
   validate_stereo_spec(pair.spec);
   const int w = pair.spec.width_px, h = pair.spec.height_px;
   const size_t n = static_cast<size_t>(w) * h;
@@ -351,7 +364,9 @@ DisparityImage match_stereo(const StereoPair& pair) {
   }
   const cv::Mat left(h, w, CV_8UC1, const_cast<uint8_t*>(pair.left.pixels.data()));
   const cv::Mat right(h, w, CV_8UC1, const_cast<uint8_t*>(pair.right.pixels.data()));
-  cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(pair.spec.num_disparities, pair.spec.block_size);
+  const DisparitySearch search = disparity_search(pair.spec, range);
+  cv::Ptr<cv::StereoBM> bm = cv::StereoBM::create(search.count, pair.spec.block_size);
+  bm->setMinDisparity(search.min_px);
   bm->setUniquenessRatio(10);
   bm->setSpeckleWindowSize(100);
   bm->setSpeckleRange(2 * 16);
@@ -361,11 +376,13 @@ DisparityImage match_stereo(const StereoPair& pair) {
   out.width = w;
   out.height = h;
   out.disparity_px.resize(n);
+  // StereoBM marks a pixel without a match (min_px - 1) * 16; a disparity of 0 is no depth.
+  const int valid_from = std::max(search.min_px * 16, 1);
   for (int v = 0; v < h; ++v) {
     const auto* row = disp16.ptr<int16_t>(v);
     for (int u = 0; u < w; ++u) {
       out.disparity_px[static_cast<size_t>(v) * w + u] =
-          row[u] > 0 ? static_cast<float>(row[u]) / 16.0f : -1.0f;
+          row[u] >= valid_from ? static_cast<float>(row[u]) / 16.0f : -1.0f;
     }
   }
   return out;

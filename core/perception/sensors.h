@@ -135,9 +135,30 @@ struct DisparityImage {
   int width = 0, height = 0;
   std::vector<float> disparity_px;
 };
-/// OpenCV StereoBM (Konolige's block matcher) with the spec's disparities and block size.
-/// Uses OpenCV's thread pool (see set_stereo_threads).
-DisparityImage match_stereo(const StereoPair& pair);
+/// The disparities block matching searches: [min_px, min_px + count).
+struct DisparitySearch {
+  int min_px = 0;
+  int count = 0;  ///< a multiple of 16 (OpenCV's StereoBM)
+};
+/// Which disparities match_stereo searches.
+enum class DisparityRange {
+  /// Only those the sensor's range can produce: min_px = floor(f b / max_range) - 1 (a smaller
+  /// disparity lies beyond max_range, and disparity_to_cloud drops it; the one below is the
+  /// bound where a surface beyond the range lands, and is dropped too, rather than matched at
+  /// the range's edge), count the largest multiple of 16 within the spec's [0, num_disparities)
+  /// from there (at least 16). The search stays inside the spec's and is shorter by up to
+  /// min_px; OpenCV's multiple of 16 can cut up to 15 disparities at the near end
+  /// (truck_loading's camera, f b = 150 px m, 64 disparities: [9, 57) instead of [0, 64),
+  /// nearest depth 2.68 m instead of 2.38 m).
+  kSensorRange,
+  kSpec,  ///< the spec's [0, num_disparities)
+};
+/// The search of `range` for `spec` (validated by the caller).
+DisparitySearch disparity_search(const StereoSpec& spec, DisparityRange range);
+/// OpenCV StereoBM (Konolige's block matcher) with the spec's block size over the disparities
+/// of `range`. Uses OpenCV's thread pool (see set_stereo_threads).
+DisparityImage match_stereo(const StereoPair& pair,
+                            DisparityRange range = DisparityRange::kSensorRange);
 /// Threads of OpenCV's pool for block matching (cv::setNumThreads); 1 for one-core timing.
 void set_stereo_threads(int threads);
 /// Standard deviation of a block matcher's disparity on textured surfaces [px]: the quarter
