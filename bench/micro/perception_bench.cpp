@@ -7,6 +7,7 @@
 #include <benchmark/benchmark.h>
 #include <btBulletCollisionCommon.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -221,14 +222,24 @@ void BM_Stage_ShadowFilter(benchmark::State& state) {
 }
 BENCHMARK(BM_Stage_ShadowFilter)->Unit(benchmark::kMillisecond);
 
+// Arg 0: the disparities the camera's range can produce (the pipeline's); 1: the spec's whole
+// [0, num_disparities).
 void BM_Stage_StereoBM(benchmark::State& state) {
   const Setup& s = setup();
+  const DisparityRange range =
+      state.range(0) ? DisparityRange::kSpec : DisparityRange::kSensorRange;
+  size_t valid = 0;
   for (auto _ : state) {
-    const DisparityImage d = match_stereo(*s.frame.stereo);
+    const DisparityImage d = match_stereo(*s.frame.stereo, range);
     benchmark::DoNotOptimize(d.disparity_px.data());
+    valid = static_cast<size_t>(
+        std::count_if(d.disparity_px.begin(), d.disparity_px.end(), [](float v) { return v > 0; }));
   }
+  state.counters["disparities"] =
+      static_cast<double>(disparity_search(s.frame.stereo->spec, range).count);
+  state.counters["valid_px"] = static_cast<double>(valid);
 }
-BENCHMARK(BM_Stage_StereoBM)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Stage_StereoBM)->Unit(benchmark::kMillisecond)->Arg(0)->Arg(1);
 
 void BM_Stage_Reproject(benchmark::State& state) {
   const Setup& s = setup();
@@ -253,16 +264,22 @@ FusedCloud filtered_raw(const Setup& s) {
   return clouds;
 }
 
+// Arg 0: voxel_grid (the pipeline's, PCL-equivalent); 1: pcl::VoxelGrid itself.
 void BM_Stage_VoxelGrid(benchmark::State& state) {
   const Setup& s = setup();
   const FusedCloud raw = filtered_raw(s);
+  size_t out = 0;
   for (auto _ : state) {
-    const FusedCloud reduced = voxel_grid(raw, PerceptionSettings{}.voxel_leaf_m);
+    const FusedCloud reduced = state.range(0)
+                                   ? voxel_grid_pcl(raw, PerceptionSettings{}.voxel_leaf_m)
+                                   : voxel_grid(raw, PerceptionSettings{}.voxel_leaf_m);
     benchmark::DoNotOptimize(reduced.data());
+    out = total_points(reduced);
   }
   state.counters["points_in"] = static_cast<double>(total_points(raw));
+  state.counters["points_out"] = static_cast<double>(out);
 }
-BENCHMARK(BM_Stage_VoxelGrid)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Stage_VoxelGrid)->Unit(benchmark::kMillisecond)->Arg(0)->Arg(1);
 
 void BM_Stage_SelfFilter(benchmark::State& state) {
   const Setup& s = setup();

@@ -428,10 +428,11 @@ octomap::OcTreeKey key_of(const int64_t cell[3], int shift) {
   return octomap::OcTreeKey(c(0), c(1), c(2));
 }
 
-// The free space of one ray from a to b (key space): voxel by voxel up to `coarse_from` voxels
-// from a, then cell by cell (2 x 2 x 2 voxels), walking the voxels only of the cells that
-// `coarse_state` does not carve as a whole (state 1). The end voxel is not freed by its own ray
-// (OctoMap's computeRayKeys). Walking the far part at the cells' size halves its steps.
+// The free space of one ray from a to b (key space): voxel by voxel (visit) up to
+// `coarse_from` voxels from a, then cell by cell (2 x 2 x 2 voxels), walking the voxels only of
+// the cells that carved_whole does not carve as a whole. The end voxel is not freed by its own
+// ray (OctoMap's computeRayKeys). Walking the far part at the cells' size halves its steps, and
+// a cell carved whole costs one step.
 template <typename Visit, typename Whole>
 void carve_ray(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double coarse_from, Visit& visit,
                Whole& carved_whole) {

@@ -344,8 +344,8 @@ DisparitySearch disparity_search(const StereoSpec& spec, DisparityRange range) {
   // (StereoBM does not reject a minimum there), a depth disparity_to_cloud drops, instead of
   // being pulled to the range's edge.
   const double farthest = std::floor(spec.focal_px * spec.baseline_m / spec.max_range_m) - 1.0;
-  search.min_px = static_cast<int>(
-      std::clamp(farthest, 0.0, static_cast<double>(spec.num_disparities)));
+  search.min_px =
+      static_cast<int>(std::clamp(farthest, 0.0, static_cast<double>(spec.num_disparities)));
   search.count = std::max(16, (spec.num_disparities - search.min_px) / 16 * 16);
   return search;
 }
