@@ -11,6 +11,8 @@
 #include "core/robot/backhoe.h"
 #include "core/robot/reach.h"
 #include "core/scene/scene.h"
+#include "core/sim/dump_landing.h"
+#include "core/sim/execution.h"
 #include "planners/task_sequencer.h"
 
 namespace backhoe {
@@ -151,6 +153,62 @@ void check_base_against_obstacles(const Scene& scene, const Backhoe& robot,
   }
 }
 
+// ---- Where a dump's soil lands (core/sim/dump_landing.h): the path from the phase's start
+// through its via points to its goal, joint-linear between them (a sample per degree of the
+// largest joint move), poured by the bucket's geometry and judged against the dump's target.
+
+std::vector<Eigen::Vector4d> joint_path(const std::vector<Eigen::Vector4d>& waypoints) {
+  constexpr double kStepRad = 1.0 / kRadToDeg;
+  std::vector<Eigen::Vector4d> path{waypoints.front()};
+  for (size_t i = 1; i < waypoints.size(); ++i) {
+    const Eigen::Vector4d d = waypoints[i] - waypoints[i - 1];
+    const int n = std::max(1, static_cast<int>(std::ceil(d.cwiseAbs().maxCoeff() / kStepRad)));
+    for (int k = 1; k <= n; ++k) path.push_back(waypoints[i - 1] + d * (double(k) / n));
+  }
+  return path;
+}
+
+std::string point(const Eigen::Vector3d& p) {
+  return "(" + num(p.x(), 2) + ", " + num(p.y(), 2) + ", " + num(p.z(), 2) + ") m";
+}
+
+// Adds a problem when less than FailureThresholds::min_delivered_fraction of a dump's load is
+// predicted to land where its target keeps it; prints where it lands either way.
+void check_dump_landing(const Scene& scene, const Backhoe& robot, const PhaseSpec& phase,
+                        const std::vector<Eigen::Vector4d>& waypoints, const std::string& where,
+                        std::ostream& out, std::vector<std::string>* problems) {
+  const std::string pile = delivery_target(scene, phase);
+  if (pile.empty() && !scene.truck) {
+    problems->push_back(where + " dump: no target to deliver to (the goal is anchored on '" +
+                        phase.goal.anchor +
+                        "': neither a pile nor a truck, and the scene has no "
+                        "truck)");
+    return;
+  }
+  const SimSettings defaults;
+  const DumpLanding landing = predict_dump_landing(
+      robot, scene, joint_path(waypoints), defaults.soil.fill_level, defaults.soil.friction);
+  if (landing.parcels.empty()) {
+    problems->push_back(where +
+                        " dump: the bucket keeps its load (its rim never drops below the "
+                        "soil's surface on the way to the goal)");
+    return;
+  }
+  const DumpTargetVerdict v = dump_target_verdict(scene, pile, landing, defaults.soil.friction,
+                                                  defaults.soil.particle_radius_m);
+  const double need = defaults.failure.min_delivered_fraction;
+  const std::string summary =
+      v.target + ": " + num(100.0 * v.on_target_fraction, 0) + " % of the load lands on it (" +
+      num(100.0 * landing.retained_fraction, 0) + " % stays in the bucket); the soil starts to " +
+      "pour at psi " + num(landing.first_pour_psi_rad * kRadToDeg, 0) + " deg and its median " +
+      v.median + ", at " + point(landing.median_landing_W);
+  out << "  " << where << " dump onto " << summary << "\n";
+  if (v.on_target_fraction < need) {
+    problems->push_back(where + " dump misses " + summary + "; at least " + num(100.0 * need, 0) +
+                        " % must (FailureThresholds::min_delivered_fraction)");
+  }
+}
+
 }  // namespace
 
 int run_scene_check(const SceneCheckOptions& options, std::ostream& out) {
@@ -184,6 +242,9 @@ int run_scene_check(const SceneCheckOptions& options, std::ostream& out) {
     std::optional<Eigen::Vector4d> q = q0;
     for (const PhasePlan& phase : sequencer.phases()) {
       const std::string where = file + ": " + task.name + "/" + phase.spec.name;
+      // The phase's joint waypoints from where it starts; empty once a point is unreachable.
+      std::vector<Eigen::Vector4d> waypoints;
+      if (q) waypoints.push_back(*q);
       const auto check = [&](const TaskPose& pose, const std::string& what) {
         ++points;
         const ReachCheck c = check_reach(robot, envelope, pose, q);
@@ -199,7 +260,11 @@ int run_scene_check(const SceneCheckOptions& options, std::ostream& out) {
       for (size_t i = 0; i < phase.via_B.size(); ++i) {
         // A via point is passed through: reachable and, like the goal, collision free.
         const ReachCheck via = check(phase.via_B[i], "via " + std::to_string(i));
-        if (!via.ok()) continue;
+        if (!via.ok()) {
+          waypoints.clear();
+          continue;
+        }
+        if (!waypoints.empty()) waypoints.push_back(via.q);
         const CollisionResult collision = world.check(via.q, phase.allow);
         if (!collision.valid) {
           problems.push_back(where + " via " + std::to_string(i) + " " + describe(phase.via_B[i]) +
@@ -212,6 +277,10 @@ int run_scene_check(const SceneCheckOptions& options, std::ostream& out) {
       if (!collision.valid) {
         problems.push_back(where + " goal " + describe(phase.goal_B) +
                            " collides: " + collision.reason);
+      }
+      if (phase.spec.kind == PhaseKind::kDump && !waypoints.empty()) {
+        waypoints.push_back(goal.q);
+        check_dump_landing(scene, robot, phase.spec, waypoints, where, out, &problems);
       }
     }
   }
