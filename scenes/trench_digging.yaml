@@ -18,7 +18,10 @@ terrain:
   features:
     # Floor at z = -1.5 from x = 4.5 to 8.0; 0.2 m wider than the 1.2 m bucket on each side.
     - {type: trench, name: trench, start: [4.5, 0], end: [8.0, 0], width: 1.6, depth: 1.5}
-    - {type: pile, name: spoil, center: [1.0, 5.2], radius: 2.5, height: 0.8}
+    # The spoil heap, 10 m^3 (the trench's 8.4 m^3 of bank soil, loose): 7 m across, 0.8 m high,
+    # at 81 deg of swing, centred where the dump's soil lands (`scene check` predicts it from the
+    # bucket; it pours back towards the machine, 0 to 3 m in from the bucket's rim).
+    - {type: pile, name: spoil, center: [1.0, 6.2], radius: 3.5, height: 0.8}
     # A bank behind the machine rising to 0.9 m at the site's back edge.
     - {type: slope, name: bank, min: [-15, -15], max: [-6, 15], direction: [-1, 0], grade: 0.1}
 
@@ -56,14 +59,15 @@ tasks:
         kind: carry
         loaded: true
         # Level carry is only possible within about 6.5 m of the swing axis: arrive at 6.4 m.
-        goal: {anchor: spoil.top, offset: [0, 1.1, 2.2], psi_deg: 0}
+        goal: {anchor: spoil.top, offset: [0, 0.1, 2.2], psi_deg: 0}
         constraints: [bucket_level, clearance]
       - name: dump
         kind: dump
         loaded: true
-        # Beyond the pile centre and high: the only place the shipped limits open the bucket to
-        # 120 deg (8 deg inside them); the spoil pours back towards the machine onto the pile.
-        goal: {anchor: spoil.top, offset: [0, 2.2, 2.7], psi_deg: 120}
+        # Beyond the heap's centre and high: the only place the shipped limits open the bucket to
+        # 120 deg (8 deg inside them); the spoil pours back towards the machine onto the heap
+        # (`scene check` says where it lands).
+        goal: {anchor: spoil.top, offset: [0, 1.2, 2.7], psi_deg: 120}
         constraints: [clearance]
       - name: return
         kind: return

@@ -15,6 +15,7 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 constexpr int kLateralParcels = 5;  // pour points across the inner width, per sample
+constexpr int kThrowParcels = 3;    // throw speeds from 0 to the upper bound, per pour point
 
 std::string num(double v, int precision = 2) {
   std::ostringstream out;
@@ -120,9 +121,10 @@ BucketInPlane bucket_in_plane(const sim_internal::BucketGeometry& g, const Eigen
 
 constexpr double kGravity = 9.81;
 
-// Velocity [m/s, W] of soil leaving over the rim: horizontal, out over it, at the speed of a
-// fall from the surface of the soil the bucket held before it poured (the head above the rim),
-// without losses (an upper bound: it throws the soil farthest).
+// Velocity [m/s, W] of soil leaving over the rim at the most: horizontal, out over it, at the
+// speed of a fall from the surface of the soil the bucket held before it poured (the head above
+// the rim) without losses. The soil's flow loses some of it to friction: each pour point throws
+// its soil at speeds from 0 (it creeps over the rim) to this bound, its landing region.
 Eigen::Vector3d exit_velocity(const BucketInPlane& before, const BucketInPlane& now) {
   return std::sqrt(2.0 * kGravity * std::max(0.0, before.head_m)) * now.out_W;
 }
@@ -177,13 +179,15 @@ DumpLanding predict_dump_landing(const Backhoe& robot, const Scene& scene,
     const Eigen::Vector3d v_W = exit_velocity(before, b);
     for (int i = 0; i < kLateralParcels; ++i) {
       const double w = g.half_width_inner_m * (2.0 * i / (kLateralParcels - 1) - 1.0);
-      DumpParcel p;
-      p.lip_W = X_WL * g.point_L(b.rim_2d.x(), b.rim_2d.y(), w);
-      p.landing_W = ballistic_landing(scene, p.lip_W, v_W);
-      p.fraction = poured / kLateralParcels;
-      p.psi_rad = psi;
-      p.sample = static_cast<int>(k);
-      out.parcels.push_back(p);
+      for (int j = 0; j < kThrowParcels; ++j) {
+        DumpParcel p;
+        p.lip_W = X_WL * g.point_L(b.rim_2d.x(), b.rim_2d.y(), w);
+        p.landing_W = ballistic_landing(scene, p.lip_W, v_W * (double(j) / (kThrowParcels - 1)));
+        p.fraction = poured / (kLateralParcels * kThrowParcels);
+        p.psi_rad = psi;
+        p.sample = static_cast<int>(k);
+        out.parcels.push_back(p);
+      }
     }
   }
   out.retained_fraction = out.load_m3 > 0.0 ? held / out.load_m3 : 1.0;

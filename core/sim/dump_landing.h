@@ -11,10 +11,11 @@
 ///   lower end (the rim it pours over), times the inner width.
 /// - The load starts at `fill_fraction` of the struck volume (at most what the first pose holds);
 ///   where the held volume drops below the load, the difference pours over that rim, across the
-///   inner width. It leaves at the speed of soil slid from rest down the plate that meets the rim
-///   against Coulomb `friction` (none where that plate is flatter than the friction angle), and
-///   falls ballistically onto what is below it: the truck's bed floor within the bed's outline,
-///   else the terrain.
+///   inner width. It leaves horizontally, out over the rim, at any speed from 0 (creeping over
+///   it) to that of a lossless fall from the held soil's surface to the rim (the bound: the
+///   flow loses some of it to friction), and falls ballistically onto what is below it: the
+///   truck's bed floor within the bed's outline, else the terrain. Each pour point's landing
+///   region is that range of throws, as parcels.
 /// It leaves out the bucket's own speed (the path's timing is the planner's) and how soil runs
 /// on where it lands; dump_target_verdict() judges the landing points by where soil rests:
 /// on a bed floor inside its walls, or on a heap within its radius where the heap is no steeper

@@ -114,6 +114,51 @@ TEST_F(Cli, ShippedScenesPassSceneCheck) {
   }
 }
 
+// Where a dump's soil lands (core/sim/dump_landing.h): the shipped trench site's dump puts it
+// on its heap, and the site as it was before (a smaller, steeper heap 1.2 m farther out under
+// the same goals,
+// where its executed trials delivered 2 to 4 % to it) is flagged, naming the file,
+// task and phase, where the soil lands and how far off.
+TEST_F(Cli, SceneCheckFlagsADumpWhoseSoilMissesItsTarget) {
+  const Output shipped = run_cli("scene check " + kScenes + "/trench_digging.yaml");
+  EXPECT_EQ(shipped.exit_code, 0) << shipped.text;
+  EXPECT_THAT(shipped.text, HasSubstr("trench_digging/dump dump onto heap 'spoil': 100 % of the "
+                                      "load lands on it"));
+  const Output truck = run_cli("scene check " + kScenes + "/truck_loading.yaml");
+  EXPECT_EQ(truck.exit_code, 0) << truck.text;
+  EXPECT_THAT(truck.text, HasSubstr("dump onto truck 'truck' bed: 100 % of the load lands on it"));
+
+  const fs::path tree = out_ / "old_trench";
+  fs::create_directories(tree / "robots");
+  fs::copy_file(kScenes + "/robots/backhoe.urdf", tree / "robots" / "backhoe.urdf");
+  std::ifstream in(kScenes + "/trench_digging.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t at = yaml.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    yaml.replace(at, from.size(), to);
+  };
+  replace("center: [1.0, 6.2], radius: 3.5, height: 0.8",
+          "center: [1.0, 7.0], radius: 2.0, height: 1.0");
+  replace("offset: [0, 0.1, 2.2], psi_deg: 0", "offset: [0, -0.7, 2.0], psi_deg: 0");
+  replace("offset: [0, 1.2, 2.7], psi_deg: 120", "offset: [0, 0.4, 2.5], psi_deg: 120");
+  const fs::path file = tree / "old_trench.yaml";
+  std::ofstream(file) << yaml;
+  const Output old = run_cli("scene check " + file.string());
+  EXPECT_EQ(old.exit_code, 1) << old.text;
+  EXPECT_THAT(old.text, HasSubstr("problem: " + file.string() +
+                                  ": trench_digging/dump dump misses heap 'spoil': "));
+  EXPECT_THAT(old.text, HasSubstr("from the heap's centre (1.00, 7.00), inside its 2.00 m radius "
+                                  "on a 37 deg flank, steeper than the soil's 31 deg friction "
+                                  "angle"));
+  EXPECT_THAT(old.text, HasSubstr("at least 80 % must"));
+  // Every goal and via point is still reachable: only the dump's landing is wrong.
+  EXPECT_THAT(old.text, HasSubstr("7 of 7 goal and via points reachable"));
+  EXPECT_THAT(old.text, HasSubstr("INVALID"));
+}
+
 TEST_F(Cli, EveryShippedSiteHasAValidLayoutForEveryShippedRobotClass) {
   // Every robot class in scenes/robots other than the sites' own works every shipped site
   // through scenes/<robot>/<site>.yaml (the site, laid out for it or as given), and every one

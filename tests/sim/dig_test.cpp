@@ -15,6 +15,7 @@
 
 #include "core/control/minimum_jerk_path.h"
 #include "core/scene/scene.h"
+#include "core/sim/dump_landing.h"
 #include "core/sim/execution.h"
 #include "core/sim/soil_cutting.h"
 #include "tests/support/skip.h"
@@ -385,13 +386,103 @@ TEST(DigRun, TheWholeTruckLoadingCycleDeliversWhatItScooped) {
   EXPECT_FALSE(a.executed_collision);
 }
 
+// The dump's landing prediction (core/sim/dump_landing.h) on its own: a bucket held level keeps
+// its load; opened to the trench dump's psi it empties over the cutting edge, and the soil is
+// thrown out of the mouth, towards the machine, landing nearer the swing axis than the rim.
+TEST(DumpLanding, ALevelBucketKeepsItsLoadAndAnOpenedOnePoursItOutOfTheMouth) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = scene_named("trench_digging");
+  const Eigen::Vector4d level = scene.robot.initial_q;  // psi 0
+  const DumpLanding kept = predict_dump_landing(robot, scene, {level, level});
+  EXPECT_TRUE(kept.parcels.empty());
+  EXPECT_DOUBLE_EQ(kept.retained_fraction, 1.0);
+  EXPECT_NEAR(kept.load_m3, 0.5 * bucket_struck_volume(robot), 1e-9);
+  // Open the bucket (bucket joint only) from psi 0 to 120 deg, a degree per sample.
+  std::vector<Eigen::Vector4d> path;
+  for (int k = 0; k <= 120; ++k) path.push_back(level - Eigen::Vector4d(0, 0, 0, k * kDeg));
+  ASSERT_NEAR(robot.task_pose(path.back()).psi, 120.0 * kDeg, 1e-9);
+  const DumpLanding poured = predict_dump_landing(robot, scene, path);
+  ASSERT_FALSE(poured.parcels.empty());
+  EXPECT_LT(poured.retained_fraction, 0.05);
+  double total = 0.0, farthest_throw = 0.0;
+  for (const DumpParcel& p : poured.parcels) {
+    total += p.fraction;
+    // Straight below the rim or thrown out of the mouth, towards the cab.
+    const double nearer = p.lip_W.head<2>().norm() - p.landing_W.head<2>().norm();
+    EXPECT_GE(nearer, -1e-9);
+    farthest_throw = std::max(farthest_throw, nearer);
+    EXPECT_NEAR(p.landing_W.z(), scene.terrain.height_at(p.landing_W.x(), p.landing_W.y()), 1e-9);
+    EXPECT_LT(p.landing_W.z(), p.lip_W.z());
+  }
+  EXPECT_GT(farthest_throw, 0.5);
+  EXPECT_NEAR(total + poured.retained_fraction, 1.0, 1e-9);
+  EXPECT_GT(poured.first_pour_psi_rad, 30.0 * kDeg);  // soil stands at its friction angle first
+  // Bad input names the value.
+  EXPECT_THAT([&] { predict_dump_landing(robot, scene, path, 1.5); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("fill_fraction = 1.500")));
+  EXPECT_THAT([&] { dump_target_verdict(scene, "quarry", poured); },
+              ::testing::ThrowsMessage<std::invalid_argument>(HasSubstr("'quarry'")));
+}
+
+// The fraction of the trench dump's load the landing prediction puts where the heap keeps it,
+// along the joint-linear path from the carry goal to the dump goal (as task_cycle moves).
+double predicted_on_heap(const Backhoe& robot, const Scene& scene) {
+  const auto ik_of = [&](const AnchoredPose& target) {
+    TaskPose pose;
+    pose.p = scene.robot.X_WB.inverse() * (scene.anchor_point(target.anchor) + target.offset_W);
+    pose.psi = target.psi_rad;
+    return Eigen::Vector4d(robot.inverse_kinematics(pose).q);
+  };
+  const std::vector<PhaseSpec>& phases = scene.tasks.front().phases;
+  const Eigen::Vector4d a = ik_of(phases[1].goal), b = ik_of(phases[2].goal);
+  std::vector<Eigen::Vector4d> path;
+  for (int k = 0; k <= 200; ++k) path.push_back(a + (b - a) * (k / 200.0));
+  const DumpLanding landing = predict_dump_landing(robot, scene, path);
+  return dump_target_verdict(scene, "spoil", landing).on_target_fraction;
+}
+
+// trench_digging as it was laid out before issue 22: a 2 m, 1 m high heap at (1.0, 7.0) under
+// the same carry and dump goals (in the world), onto whose steep flank the dump poured.
+Scene former_trench_site() {
+  Scene scene = scene_named("trench_digging");
+  Pile& spoil = scene.terrain.piles.front();
+  const Eigen::Vector3d moved(1.0 - spoil.center_xy.x(), 7.0 - spoil.center_xy.y(),
+                              1.0 - spoil.height_m);
+  spoil.center_xy = Eigen::Vector2d(1.0, 7.0);
+  spoil.radius_m = 2.0;
+  spoil.height_m = 1.0;
+  for (PhaseSpec& phase : scene.tasks.front().phases) {
+    if (phase.goal.anchor == "spoil.top") phase.goal.offset_W -= moved;
+  }
+  return scene;
+}
+
+TEST(DigRun, TheFormerTrenchSitesDumpPouredOffItsHeapAsPredicted) {
+  // The layout before issue 22: the soil ran off the heap's toe towards the machine and the run
+  // failed its task, though nothing spilled on the way; the landing prediction said so too.
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = former_trench_site();
+  const auto [traj, phases] = task_cycle(robot, scene);
+  const SimSettings settings = soil_settings();
+  const ExecutionReport a = execute(robot, scene, traj, phases, settings, 2).report;
+  const double predicted = predicted_on_heap(robot, scene);
+  std::cout << "former trench site: delivered fraction " << a.delivered_fraction
+            << ", predicted on the heap " << predicted << "\n";
+  EXPECT_LT(predicted, settings.failure.min_delivered_fraction);
+  ASSERT_LT(a.delivered_fraction, settings.failure.min_delivered_fraction);
+  EXPECT_LE(a.spill_fraction, settings.failure.spill_fraction);
+  EXPECT_EQ(a.failure, FailureMode::kNotDelivered);
+  EXPECT_STREQ(to_string(a.failure), "not delivered");
+}
+
 TEST(DigRun, TheTrenchCycleDeliversWhatLandsOnTheSpoilPileItDumpsOn) {
   // trench_digging's dump goal is anchored on the spoil pile: soil that comes to rest on the
   // pile's footprint is delivered (the task's target), soil elsewhere on the ground is spilled.
-  // (This scene's dump pours most of the soil off the pile's toe towards the machine: the
-  // fraction is measured, not assumed; see scenes/README.md.)
+  // The heap lies under where the dump's soil lands (scene check's prediction, scenes/README.md),
+  // so the cycle delivers; the fraction is measured, not assumed.
   const Backhoe robot = testing::shipped_backhoe();
   const Scene scene = scene_named("trench_digging");
+  EXPECT_GE(predicted_on_heap(robot, scene), 0.8);
   const auto [traj, phases] = task_cycle(robot, scene);
   ASSERT_EQ(phases[2].kind, PhaseKind::kDump);
   EXPECT_EQ(phases[2].deliver_to, "spoil");
@@ -422,12 +513,10 @@ TEST(DigRun, TheTrenchCycleDeliversWhatLandsOnTheSpoilPileItDumpsOn) {
   const double scooped = a.fill_factor * bucket_struck_volume(robot);
   EXPECT_NEAR(a.delivered_volume_m3, a.delivered_fraction * scooped, 0.02 * scooped);
   EXPECT_NEAR(static_cast<double>(delivered) / (delivered + spilled), a.delivered_fraction, 0.02);
-  // So little reached the heap that the run failed its task, though nothing spilled on the way
-  // (before "not delivered" this scored as a success).
-  ASSERT_LT(a.delivered_fraction, settings.failure.min_delivered_fraction);
+  // Enough reached the heap for the task (issue 22; before it 2.5 %, "not delivered").
+  EXPECT_GE(a.delivered_fraction, settings.failure.min_delivered_fraction);
   EXPECT_LE(a.spill_fraction, settings.failure.spill_fraction);
-  EXPECT_EQ(a.failure, FailureMode::kNotDelivered);
-  EXPECT_STREQ(to_string(a.failure), "not delivered");
+  EXPECT_EQ(a.failure, FailureMode::kNone) << to_string(a.failure);
   EXPECT_NEAR(
       a.in_bucket_volume_m3 + a.spilled_volume_m3 + a.delivered_volume_m3 + a.left_volume_m3,
       a.cut_volume_m3, 0.02 * a.cut_volume_m3);
