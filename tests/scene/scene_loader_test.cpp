@@ -234,7 +234,8 @@ TEST(ShippedScenes, TrenchDiggingCoordinates) {
   expect_near(s.anchor_point("trench.start"), {4.5, 0, -1.5});
   expect_near(s.anchor_point("trench.end"), {8.0, 0, -1.5});
   expect_near(s.anchor_point("trench.center"), {6.25, 0, -1.5});
-  expect_near(s.anchor_point("spoil.top"), {1.0, 7.0, 1.0});
+  // The spoil heap (issue 22): under where the dump's soil lands, the goals where they were.
+  expect_near(s.anchor_point("spoil.top"), {1.0, 6.2, 0.8});
   EXPECT_DOUBLE_EQ(s.terrain.height_at(6.0, 0.79), -1.5);
   EXPECT_DOUBLE_EQ(s.terrain.height_at(6.0, 0.81), 0.0);
   const TaskSpec& t = s.task("trench_digging");
@@ -246,7 +247,7 @@ TEST(ShippedScenes, TrenchDiggingCoordinates) {
   expect_near(world(t.phases[1].goal), {1.0, 6.3, 3.0}, 1e-9);
   expect_near(world(t.phases[2].goal), {1.0, 7.4, 3.5}, 1e-9);
   const Eigen::Vector3d spoil = s.anchor_point("spoil.top");
-  EXPECT_NEAR(std::atan2(spoil.y(), spoil.x()) / kDeg, 81.9, 0.1);
+  EXPECT_NEAR(std::atan2(spoil.y(), spoil.x()) / kDeg, 80.8, 0.1);
 }
 
 TEST(ShippedScenes, ClutteredSiteObstacles) {

@@ -234,7 +234,13 @@ TEST_P(DigRobots, TheTrenchStrokePlacesParticlesFillsAndBalancesItsVolume) {
       a.in_bucket_volume_m3 + a.spilled_volume_m3 + a.delivered_volume_m3 + a.left_volume_m3, cut,
       0.02 * cut);
   const std::array<double, 4> by_state = volume_by_state(r, settings);
-  EXPECT_NEAR(by_state[0] + by_state[1] + by_state[2] + by_state[3], cut, 0.02 * cut);
+  // The particles are the cut less the pending cut, which is less than one particle's volume
+  // (on the compact backhoe's 33 particles one is 3 % of the cut).
+  const double particles = by_state[0] + by_state[1] + by_state[2] + by_state[3];
+  const double one_particle = 4.0 / 3.0 * M_PI * std::pow(settings.soil.particle_radius_m, 3) /
+                              settings.soil.packing_fraction;
+  EXPECT_LE(particles, cut + 0.02 * cut);
+  EXPECT_GE(particles, cut - one_particle - 0.02 * cut);
   // The same stroke 1 m higher cuts nothing: an empty bucket, never `none`.
   const auto [high, high_dig] = dig_stroke(robot, *scene, 1.0);
   const ExecutionReport b = execute(robot, *scene, high, {high_dig}, settings, 5).report;
