@@ -6,9 +6,10 @@
 ///
 /// The model, per joint sample along the dump's path (frames as in core/robot/backhoe.h: W world,
 /// B base, L the bucket link):
-/// - The soil's free surface is level. The mouth is an edge of the bucket's convex profile, so the
-///   soil the bucket holds at a pose is the profile below the horizontal line through the mouth's
-///   lower end (the rim it pours over), times the inner width.
+/// - The mouth is an edge of the bucket's convex profile; the soil pours over its lower end (the
+///   rim). The soil stands at up to its friction angle atan(`friction`) above the rim, rising into
+///   the bucket, so the bucket holds the profile below that line through the rim, times the inner
+///   width.
 /// - The load starts at `fill_fraction` of the struck volume (at most what the first pose holds);
 ///   where the held volume drops below the load, the difference pours over that rim, across the
 ///   inner width. It leaves horizontally, out over the rim, at any speed from 0 (creeping over
@@ -32,7 +33,7 @@ namespace backhoe {
 /// One parcel of the load: where it leaves the bucket and where it lands, in W [m].
 struct DumpParcel {
   Eigen::Vector3d lip_W = Eigen::Vector3d::Zero();      ///< on the rim it pours over
-  Eigen::Vector3d landing_W = Eigen::Vector3d::Zero();  ///< straight below, on bed or terrain
+  Eigen::Vector3d landing_W = Eigen::Vector3d::Zero();  ///< on the bed floor or the terrain
   double fraction = 0.0;                                ///< of the load
   double psi_rad = 0.0;  ///< the bucket angle of the sample it leaves at
   int sample = 0;        ///< index into the path
@@ -52,7 +53,8 @@ struct DumpLanding {
 
 /// Pours the load along the joint samples `path_q` (the dump phase from its start, dense enough
 /// for the pour: a few degrees of psi per sample). fill_fraction: load over the struck volume,
-/// (0, 1.2]. Throws RobotModelError when the bucket has no cavity (as the harness does),
+/// (0, 1.2]; friction: the soil's Coulomb coefficient (SoilSettings::friction). Throws
+/// RobotModelError when the bucket has no cavity (as the harness does),
 /// std::invalid_argument for an empty path or a fill fraction out of range.
 DumpLanding predict_dump_landing(const Backhoe& robot, const Scene& scene,
                                  const std::vector<Eigen::Vector4d>& path_q,
