@@ -255,21 +255,29 @@ PlanningProblem leg_problem(const PlanningProblem& problem, size_t k, const Eige
     goal.pose = problem.via[k];
     goal.q.reset();
   }
-  PlanningProblem leg(problem.robot, problem.world, JointState{start}, goal);
+  PlanningProblem leg = sub_problem(problem, start, goal, limits,
+                                    derive_seed(problem.seed, "via leg/" + std::to_string(k)));
   leg.start_qd = start_qd;
   leg.flow_out = k + 1 == n && problem.flow_out;
-  leg.constraints = problem.constraints;
-  leg.allow = problem.allow;
-  leg.limits = limits;
-  leg.seed = derive_seed(problem.seed, "via leg/" + std::to_string(k));
-  leg.phase = problem.phase + " (leg " + std::to_string(k + 1) + " of " + std::to_string(n) + ")";
-  leg.site = problem.site;
-  leg.kind = problem.kind;
-  leg.loaded = problem.loaded;
+  leg.phase += " (leg " + std::to_string(k + 1) + " of " + std::to_string(n) + ")";
   return leg;
 }
 
 }  // namespace
+
+PlanningProblem sub_problem(const PlanningProblem& problem, const Eigen::Vector4d& start, Goal goal,
+                            const Termination& limits, uint64_t seed) {
+  PlanningProblem sub(problem.robot, problem.world, JointState{start}, std::move(goal));
+  sub.constraints = problem.constraints;
+  sub.allow = problem.allow;
+  sub.limits = limits;
+  sub.seed = seed;
+  sub.phase = problem.phase;
+  sub.site = problem.site;
+  sub.kind = problem.kind;
+  sub.loaded = problem.loaded;
+  return sub;
+}
 
 PlanResult solve_phase(Planner& planner, const PlanningProblem& problem) {
   if (problem.via.empty() || planner.via_points() != Planner::ViaPoints::kLegs) {

@@ -231,6 +231,11 @@ class Planner {
   ParamSet params_;
 };
 
+/// A problem inside `problem` (a leg, a repair): its robot, world, constraints, allowance, phase
+/// name, site, kind and load, from `start` at rest to `goal` within `limits`, drawing on `seed`.
+PlanningProblem sub_problem(const PlanningProblem& problem, const Eigen::Vector4d& start, Goal goal,
+                            const Termination& limits, uint64_t seed);
+
 /// Plans a phase as the runner does: planner.solve(problem), except for a planner whose
 /// via_points() is kLegs and a problem with via points, which is solved one leg at a time
 /// (start to via 1, via 1 to via 2, ..., the last via to the goal). Each leg is a problem of its

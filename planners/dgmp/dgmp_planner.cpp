@@ -144,16 +144,8 @@ PlanningProblem repair_problem(const PlanningProblem& problem, const Eigen::Vect
   goal.q = to;
   goal.position_tolerance_m = 1e-4;
   goal.psi_tolerance_rad = 1e-4;
-  PlanningProblem sub(problem.robot, problem.world, JointState{from}, goal);
-  sub.constraints = problem.constraints;
-  sub.allow = problem.allow;
-  sub.limits = remaining;
-  sub.seed = derive_seed(problem.seed, "dgmp/repair/" + std::to_string(k));
-  sub.phase = problem.phase;
-  sub.site = problem.site;
-  sub.kind = problem.kind;
-  sub.loaded = problem.loaded;
-  return sub;
+  return sub_problem(problem, from, goal, remaining,
+                     derive_seed(problem.seed, "dgmp/repair/" + std::to_string(k)));
 }
 
 }  // namespace
