@@ -225,7 +225,7 @@ namespace {
 void fold_property(const std::string& name, double value, int legs_before,
                    std::map<std::string, double>* into) {
   const auto it = into->find(name);
-  if (it == into->end() || legs_before == 0) {
+  if (it == into->end()) {
     (*into)[name] = value;
     return;
   }
@@ -286,41 +286,37 @@ PlanResult solve_phase(Planner& planner, const PlanningProblem& problem) {
   const SolveClock clock(problem);
   const size_t n = problem.via.size() + 1;
   PlanResult out;
+  out.status = PlannerStatus::kExactSolution;
   Eigen::Vector4d q = problem.start.q;
   Eigen::Vector4d qd = problem.start_qd;
   int legs = 0;
   for (size_t k = 0; k < n; ++k) {
     const PlanningProblem leg = leg_problem(problem, k, q, qd, clock.remaining());
     if (k + 1 < n && leg.goal.satisfied_by(problem.robot, q)) continue;
-    PlanResult r = planner.solve(leg);
+    const PlanResult r = planner.solve(leg);
     out.stats.graph_states += r.stats.graph_states;
     out.stats.iterations += r.stats.iterations;
     for (const auto& [name, value] : r.stats.properties) {
       fold_property(name, value, legs, &out.stats.properties);
     }
     ++legs;
+    const std::string which = "leg " + std::to_string(k + 1);
     if (!solved(r.status)) {
       const std::string where =
           k + 1 < n ? " (to via point " + std::to_string(k + 1) + ")" : " (to the goal)";
-      PlanResult failed = clock.fail(r.status, "leg " + std::to_string(k + 1) + " of " +
-                                                   std::to_string(n) + where + ": " + r.message);
-      failed.stats.graph_states = out.stats.graph_states;
-      failed.stats.iterations = out.stats.iterations;
-      failed.stats.properties = std::move(out.stats.properties);
-      failed.stats.properties["via legs INTEGER"] = legs;
-      return failed;
+      out.status = r.status;
+      out.message = which + " of " + std::to_string(n) + where + ": " + r.message;
+      out.path = Trajectory();  // a failed solve returns no path
+      break;
     }
     out.path.append(r.path);
     const Eigen::Index last = r.path.size() - 1;
     q = r.path.ys().row(last).transpose();
     qd = r.path.yds().row(last).transpose();
-    if (!out.message.empty()) out.message += "; ";
-    out.message += "leg " + std::to_string(k + 1) + ": " + r.message;
+    out.message += (out.message.empty() ? "" : "; ") + which + ": " + r.message;
   }
-  out.status = PlannerStatus::kExactSolution;
   out.stats.properties["via legs INTEGER"] = legs;
-  PlanResult finished = clock.finish(std::move(out));
-  return finished;
+  return clock.finish(std::move(out));
 }
 
 namespace {
