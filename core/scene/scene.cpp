@@ -690,9 +690,13 @@ class Loader {
       b.max().array() += 0.1;
       body.push_back(b);
     }
-    const auto in_body = [&](const Obstacle& o) {
+    const auto in_body = [&](const Obstacle& o) {  // at the size scale_site_geometry gives it
+      const double k = similar && o.scales_with_site ? scale : 1.0;
+      Eigen::Isometry3d X = o.X_WO;
+      const double ground = s->terrain.base_height_m;
+      X.translation().z() = ground + k * (X.translation().z() - ground);
       const Eigen::AlignedBox3d ob = world_box(
-          o.shape == Obstacle::Shape::kBox, o.shape == Obstacle::Shape::kCylinder, o.size, o.X_WO);
+          o.shape == Obstacle::Shape::kBox, o.shape == Obstacle::Shape::kCylinder, k * o.size, X);
       return std::any_of(body.begin(), body.end(),
                          [&](const Eigen::AlignedBox3d& b) { return b.intersects(ob); });
     };
@@ -754,7 +758,8 @@ class Loader {
   /// (width, depth), slope rectangles (grades stay: a similar slope), the truck's every dimension,
   /// every goal and via offset (all three axes, from objects and from robot.base); no-go zones
   /// are scale_site's. Obstacles keep their size (a pole is a pole, a worker a worker) and their
-  /// height, having moved with the site. Clearances and bucket angles are physical and stay.
+  /// height, having moved with the site, except site infrastructure (`scales_with_site`), which
+  /// scales as the truck does. Clearances and bucket angles are physical and stay.
   /// `c`: the swing axis in W (xy).
   static void scale_site_geometry(Scene* s, const Eigen::Vector2d& c, double scale) {
     // scale_site moved centres already; here the extents about the (moved) centres scale.
@@ -783,6 +788,13 @@ class Loader {
             &k.wall_thickness_m, &k.cab_length_m, &k.cab_width_m, &k.cab_height_m, &k.cab_gap_m}) {
         *d *= scale;
       }
+    }
+    // Site infrastructure scales about its (moved) centre and the ground; the rest keep their size.
+    for (Obstacle& o : s->obstacles) {
+      if (!o.scales_with_site) continue;
+      o.size *= scale;
+      double& z = o.X_WO.translation().z();
+      z = t.base_height_m + scale * (z - t.base_height_m);
     }
     for (TaskSpec& task : s->tasks) {
       for (PhaseSpec& phase : task.phases) {
@@ -1018,14 +1030,17 @@ class Loader {
                                         {"sphere", Obstacle::Shape::kSphere}});
     switch (o.shape) {
       case Obstacle::Shape::kBox:
-        allow_keys(m, {"name", "category", "shape", "size", "pose", "motion"}, " (for shape box)");
+        allow_keys(m, {"name", "category", "shape", "size", "pose", "motion", "scales_with_site"},
+                   " (for shape box)");
         break;
       case Obstacle::Shape::kCylinder:
-        allow_keys(m, {"name", "category", "shape", "radius", "length", "pose", "motion"},
-                   " (for shape cylinder)");
+        allow_keys(
+            m,
+            {"name", "category", "shape", "radius", "length", "pose", "motion", "scales_with_site"},
+            " (for shape cylinder)");
         break;
       case Obstacle::Shape::kSphere:
-        allow_keys(m, {"name", "category", "shape", "radius", "pose", "motion"},
+        allow_keys(m, {"name", "category", "shape", "radius", "pose", "motion", "scales_with_site"},
                    " (for shape sphere)");
         break;
     }
@@ -1047,6 +1062,7 @@ class Loader {
     }
     o.X_WO = as_pose(require(m, "pose", "a pose {xyz: [x, y, z], rpy_deg: [roll, pitch, yaw]}"));
     if (auto mf = optional(m, "motion")) o.motion = parse_motion(*mf);
+    if (auto sc = optional(m, "scales_with_site")) o.scales_with_site = as_bool(*sc);
     return o;
   }
 
@@ -1447,6 +1463,7 @@ class Writer {
       }
       pose("pose", o.X_WO);
       if (o.motion) motion(*o.motion);
+      if (o.scales_with_site) out_ << Key << "scales_with_site" << Value << true;
       out_ << YAML::EndMap;
     }
     out_ << YAML::EndSeq;

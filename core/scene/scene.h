@@ -121,6 +121,10 @@ struct Obstacle {
   Eigen::Vector3d size = Eigen::Vector3d::Zero();
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();  ///< its start pose when it moves
   std::optional<ObstacleMotion> motion;                    ///< none: static
+  /// Site infrastructure (a retaining wall, a hopper): a `scaled_to_machine` layout scales its
+  /// size and height with the site, as it does the truck's. Otherwise an obstacle keeps its size
+  /// on every layout (a pole is a pole, a worker a worker).
+  bool scales_with_site = false;
   bool moves() const { return motion.has_value(); }
 };
 

@@ -100,8 +100,8 @@ TEST(ShippedScenes, AllLoadAndAreComplete) {
     ASSERT_EQ(s.sensors.lasers.size(), 2u);
     EXPECT_TRUE(s.sensors.stereo.has_value());
   }
-  EXPECT_EQ(names, (std::set<std::string>{"cluttered_site", "trench_digging", "truck_loading",
-                                          "worker_crossing"}));
+  EXPECT_EQ(names, (std::set<std::string>{"bench_loading", "cluttered_site", "trench_digging",
+                                          "truck_loading", "wall_loading", "worker_crossing"}));
 }
 
 TEST(ShippedScenes, SensorsLookForwardAndDown) {
@@ -738,7 +738,7 @@ const BadScene kBadScenes[] = {
      "unknown key (did you mean 'obstacles'?)", "one of: format_version, name, description"},
     {"bad_unknown_key_for_shape.yaml", "bad_unknown_key_for_shape.yaml:11:31",
      "obstacles[0].radius", "unknown key",
-     "one of: name, category, shape, size, pose, motion (for shape box)"},
+     "one of: name, category, shape, size, pose, motion, scales_with_site (for shape box)"},
     {"bad_motion_speed.yaml", "bad_motion_speed.yaml:12:43", "obstacles[0].motion.speed_mps",
      "got -1.2", "a positive speed in metres per second"},
     {"bad_motion_non_finite.yaml", "bad_motion_non_finite.yaml:12:23", "obstacles[0].motion.to[1]",
@@ -1116,6 +1116,29 @@ TEST(SiteScene, ScaledToReachIsTheSiteItselfForTheSiteRobotAndMovesObjectsNotSiz
       },
       ::testing::ThrowsMessage<SceneError>(AllOf(
           HasSubstr("layout.yaml:4"), HasSubstr("'stretched'"), HasSubstr("scaled_to_reach"))));
+}
+
+TEST(SiteScene, ScaledToMachineScalesSiteInfrastructureAsTheTruck) {
+  // wall_loading's retaining wall is `scales_with_site`: the compact machine's similar site
+  // builds it smaller (size and height about the ground, as the truck), and it round-trips.
+  // Obstacles without the key keep their size (the test below).
+  const Scene site = load_scene(kScenes + "/wall_loading.yaml");
+  ASSERT_EQ(site.obstacles.size(), 1u);
+  ASSERT_TRUE(site.obstacles[0].scales_with_site);
+  const std::string head =
+      "format_version: 1\nname: similar\nsite: wall_loading.yaml\nlayout: scaled_to_machine\n";
+  const Scene small =
+      parse_scene(head + "robot: {urdf: robots/compact_backhoe.urdf}\n", "small.yaml", kScenes);
+  const double s = small.truck->bed_floor_height_m / site.truck->bed_floor_height_m;
+  ASSERT_LT(s, 0.7);
+  const Obstacle& wall = small.obstacles[0];
+  const Obstacle& wall0 = site.obstacles[0];
+  EXPECT_LT((wall.size - s * wall0.size).norm(), 1e-12);
+  EXPECT_LT((wall.X_WO.translation() - s * wall0.X_WO.translation()).norm(), 1e-9);
+  EXPECT_THAT(scene_to_yaml(small), HasSubstr("scales_with_site: true"));
+  const Scene again = parse_scene(scene_to_yaml(small), "again.yaml", kScenes);
+  EXPECT_TRUE(again.obstacles[0].scales_with_site);
+  EXPECT_EQ(scene_to_yaml(again), scene_to_yaml(small));
 }
 
 TEST(SiteScene, ScaledToMachineMakesTheSiteSimilarAndKeepsObstaclesTheirSize) {
