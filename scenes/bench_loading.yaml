@@ -73,7 +73,7 @@ tasks:
       - name: dump
         kind: dump
         loaded: true
-        goal: {anchor: truck.rim_center, offset: [0, -1.2, -0.25], psi_deg: 110}
+        goal: {anchor: truck.rim_center, offset: [0, -1.0, -0.25], psi_deg: 104}
         constraints: [clearance, no_cab]
       - name: return
         kind: return

@@ -8,7 +8,7 @@ format_version: 1
 name: wall_loading
 description: >-
   Dig from a pile in front of the machine and load a truck at about -90 deg of swing over a
-  3.2 m retaining wall that stands radially across the swing arc at -50 deg.
+  2.8 m retaining wall that stands radially across the swing arc at -50 deg.
 
 robot:
   urdf: robots/backhoe.urdf
@@ -30,12 +30,12 @@ truck:
   cab: {length: 2.0, width: 2.4, height: 3.0, gap: 0.3}
 
 obstacles:
-  # A retaining wall 0.4 m thick and 3.2 m high along the radial line at -50 deg of swing, from
+  # A retaining wall 0.4 m thick and 2.8 m high along the radial line at -50 deg of swing, from
   # 3.5 m to 9.5 m out: every swing from the pile (0 deg) to the truck (-86 deg) crosses it.
   # Site infrastructure: a site laid out for a smaller machine (scaled_to_machine) builds it
   # smaller, as it does the truck.
-  - {name: wall, category: wall, shape: box, size: [6.0, 0.4, 3.2],
-     pose: {xyz: [4.18, -4.98, 1.6], rpy_deg: [0, 0, -50]}, scales_with_site: true}
+  - {name: wall, category: wall, shape: box, size: [6.0, 0.4, 2.8],
+     pose: {xyz: [4.18, -4.98, 1.4], rpy_deg: [0, 0, -50]}, scales_with_site: true}
 
 sensors:
   lasers:
@@ -71,9 +71,9 @@ tasks:
       - name: carry
         kind: carry
         loaded: true
-        via:   # lift while swinging towards the wall, over its top (3.2 m) at -50 deg
-          - {anchor: robot.base, offset: [4.6, -2.1, 4.6], psi_deg: 10}
-          - {anchor: wall.top, offset: [-0.6, 0.7, 1.9], psi_deg: 10}
+        via:   # lift while swinging towards the wall, over its top (2.8 m) at -50 deg
+          - {anchor: robot.base, offset: [4.6, -2.1, 4.2], psi_deg: 10}
+          - {anchor: wall.top, offset: [-0.6, 0.7, 1.5], psi_deg: 10}
         goal: {anchor: truck.rim_center, offset: [0, 0.8, 1.1], psi_deg: 0}
         constraints: [bucket_level, clearance, no_cab]
       - name: dump
@@ -86,6 +86,6 @@ tasks:
         loaded: false
         via:   # out of the bed, then back over the wall
           - {anchor: truck.rim_center, offset: [0, -0.6, 1.5], psi_deg: 100}
-          - {anchor: wall.top, offset: [-0.6, 0.7, 2.0], psi_deg: 45}
+          - {anchor: wall.top, offset: [-0.6, 0.7, 1.6], psi_deg: 30}
         goal: {anchor: pile.top, offset: [0.5, 0, 1.0], psi_deg: 100}
         constraints: [clearance, no_cab]

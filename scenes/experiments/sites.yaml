@@ -2,7 +2,7 @@
 # every default was set on seeds 1 to 20 of paper.yaml's three scenes): loading over a
 # retaining wall that stands across the swing arc (wall_loading) and top loading from a bench
 # onto a truck 2 m below (bench_loading). MotionBenchMaker-style variation: besides the truck
-# and pile noise of paper.yaml, the wall moves up to 1 m and turns up to 10 deg in the swing
+# and pile noise of paper.yaml, the wall moves up to 0.5 m along x and y and turns up to 10 deg in the swing
 # arc (its via points, anchored on it, move with it). Exact scene, soil dig, as paper.yaml.
 #   bench/run scenes/experiments/sites.yaml    (240 trials)
 name: sites
@@ -34,5 +34,5 @@ dig: [soil]
 perturbation:
   truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}
   pile: {distribution: uniform, xy_m: 0.3, height_m: 0.1}
-  obstacles: {distribution: uniform, xy_m: 1.0, yaw_deg: 10}
+  obstacles: {distribution: uniform, xy_m: 0.5, yaw_deg: 10}
 limits: {memory_mb: 4096}
