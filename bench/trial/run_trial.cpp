@@ -304,17 +304,21 @@ std::vector<Eigen::AlignedBox3d> perceived_dig_zones_W(const Backhoe& robot,
 }
 
 // The planners' voxel map of a fused perceived map: its occupied cells and the unknown cells
-// its policy makes obstacles, those of the soil the bucket may touch (near the surveyed surface,
-// in the task's dig zones) labelled terrain. `record`, when given, gets what the policy added.
+// its policy makes obstacles, those of the soil the bucket may touch (in the task's dig zones,
+// explained by the terrain within the sensors' noise, not under a standing object; voxel_map.h)
+// labelled terrain. `record`, when given, gets what the policy added.
 VoxelMap voxel_map_of(const Backhoe& robot, const Scene& scene,
-                      const PlanningWorld::Mapping& mapping, double resolution_m,
-                      UnknownSpaceResult* record = nullptr) {
+                      const PlanningWorld::Mapping& mapping, UnknownSpaceResult* record = nullptr) {
   const octomap::OcTree& tree = mapping.fusion.map().octree();
+  const auto soil = [&](const std::vector<VoxelKey>& occupied, double res,
+                        const std::vector<VoxelKey>& unseen) {
+    return perceived_soil_voxels(
+        occupied, res, scene.terrain.sample(), mapping.dig_zones_W,
+        voxel_measurement_tolerances(mapping.fusion.cloud(), res, mapping.dig_zones_W), unseen);
+  };
   if (mapping.unknown.policy == UnknownPolicy::kFree) {
     const VoxelMap occupied = voxel_map_from_octree(tree);
-    return voxel_map_from_octree(
-        tree, terrain_voxels_near_surface(occupied.occupied, occupied.resolution_m, scene.terrain,
-                                          resolution_m, mapping.dig_zones_W));
+    return voxel_map_from_octree(tree, soil(occupied.occupied, occupied.resolution_m, {}));
   }
   const auto t0 = std::chrono::steady_clock::now();
   UnknownSpaceFill fill =
@@ -322,15 +326,19 @@ VoxelMap voxel_map_of(const Backhoe& robot, const Scene& scene,
   VoxelMap map = voxel_map_from_octree(tree);
   map.occupied.insert(map.occupied.end(), fill.voxels.begin(), fill.voxels.end());
   sort_unique(&map.occupied);
-  map.terrain = terrain_voxels_near_surface(map.occupied, map.resolution_m, scene.terrain,
-                                            resolution_m, mapping.dig_zones_W);
   map.unknown = std::move(fill.voxels);
+  sort_unique(&map.unknown);
+  map.terrain = soil(map.occupied, map.resolution_m, map.unknown);
   if (record != nullptr) {
-    const std::vector<VoxelKey> soil = terrain_voxels_near_surface(
-        map.unknown, map.resolution_m, scene.terrain, resolution_m, mapping.dig_zones_W);
+    std::vector<VoxelKey> unknown_soil;
+    std::set_intersection(
+        map.terrain.begin(), map.terrain.end(), map.unknown.begin(), map.unknown.end(),
+        std::back_inserter(unknown_soil), [](const VoxelKey& a, const VoxelKey& b) {
+          return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+        });
     record->policy = to_text(mapping.unknown.policy);
     record->added_voxels = map.unknown.size();
-    record->terrain_voxels = soil.size();
+    record->terrain_voxels = unknown_soil.size();
     record->volume_voxels = fill.volume_cells;
     record->unknown_voxels = fill.unknown_cells;
     record->arm_free_voxels = fill.arm_free_cells;
@@ -429,7 +437,7 @@ VoxelMap perceived_map(const Backhoe& robot, const Scene& scene, const RunOption
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t_sem).count();
   }
   UnknownSpaceResult unknown;
-  VoxelMap map = voxel_map_of(robot, scene, *mapping, options.map_resolution_m, &unknown);
+  VoxelMap map = voxel_map_of(robot, scene, *mapping, &unknown);
   if (options.unknown != UnknownPolicy::kFree) {
     perception->unknown = unknown;
     spdlog::info(
@@ -966,9 +974,7 @@ class InLoopTrial final : public ExecutionLoop {
   // The planning world rebuilt from the fused octree as it stands.
   void update_map() {
     const auto t0 = std::chrono::steady_clock::now();
-    world_.map =
-        map_world(robot_, scene_, options_,
-                  voxel_map_of(robot_, scene_, *world_.mapping, options_.map_resolution_m));
+    world_.map = map_world(robot_, scene_, options_, voxel_map_of(robot_, scene_, *world_.mapping));
     mapping_.map_update_s +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
@@ -1224,7 +1230,7 @@ TrialSummary run_trial(const RunOptions& options) {
         unknown.sector = sector_of_task(robot, scene, *perceived_sequencer, unknown);
       }
       world->map = map_world(robot, scene, options,
-                             voxel_map_of(robot, scene, *world->mapping, options.map_resolution_m,
+                             voxel_map_of(robot, scene, *world->mapping,
                                           result.perception && result.perception->unknown
                                               ? &*result.perception->unknown
                                               : nullptr));

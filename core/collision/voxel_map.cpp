@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
+#include <unordered_set>
 
 namespace backhoe {
 namespace {
@@ -57,6 +60,87 @@ bool key_less(const VoxelKey& a, const VoxelKey& b) {
   if (a.x() != b.x()) return a.x() < b.x();
   if (a.y() != b.y()) return a.y() < b.y();
   return a.z() < b.z();
+}
+
+struct KeyHash {
+  size_t operator()(const VoxelKey& k) const {
+    return (static_cast<size_t>(static_cast<uint32_t>(k.x())) * 73856093u) ^
+           (static_cast<size_t>(static_cast<uint32_t>(k.y())) * 19349663u) ^
+           (static_cast<size_t>(static_cast<uint32_t>(k.z())) * 83492791u);
+  }
+  size_t operator()(const Eigen::Vector2i& k) const { return (*this)(VoxelKey(k.x(), k.y(), 0)); }
+};
+using KeySet = std::unordered_set<VoxelKey, KeyHash>;
+using ColumnSet = std::unordered_set<Eigen::Vector2i, KeyHash>;
+
+// The highest sample of every cell of `hf` that the rectangle [lo, hi] of xy overlaps: an upper
+// bound of the cell's surface however it is interpolated (the mesh's two triangles, bilinear).
+double highest_sample_over(const Heightfield& hf, const Eigen::Vector2d& lo,
+                           const Eigen::Vector2d& hi) {
+  const auto index = [&](double v, double origin, int n, bool up) {
+    const double g = (v - origin) / hf.resolution_m;
+    const double i = up ? std::ceil(g) : std::floor(g);
+    return static_cast<int>(std::clamp(i, 0.0, static_cast<double>(n - 1)));
+  };
+  double highest = -std::numeric_limits<double>::infinity();
+  for (int iy = index(lo.y(), hf.origin_xy.y(), hf.ny, false),
+           y1 = index(hi.y(), hf.origin_xy.y(), hf.ny, true);
+       iy <= y1; ++iy) {
+    for (int ix = index(lo.x(), hf.origin_xy.x(), hf.nx, false),
+             x1 = index(hi.x(), hf.origin_xy.x(), hf.nx, true);
+         ix <= x1; ++ix) {
+      highest = std::max(highest, hf.at(ix, iy));
+    }
+  }
+  return highest;
+}
+
+std::unordered_map<VoxelKey, double, KeyHash> tolerance_index(const VoxelTolerances& tolerances) {
+  std::unordered_map<VoxelKey, double, KeyHash> index;
+  index.reserve(tolerances.size());
+  for (const auto& [key, t] : tolerances) {
+    if (!(t >= 0.0) || !std::isfinite(t)) {
+      throw std::invalid_argument("perceived_soil_voxels: tolerance " + std::to_string(t) +
+                                  " m at voxel (" + std::to_string(key.x()) + ", " +
+                                  std::to_string(key.y()) + ", " + std::to_string(key.z()) +
+                                  "), expected a length >= 0");
+    }
+    double& slot = index[key];
+    slot = std::max(slot, t);
+  }
+  return index;
+}
+
+// The feet of the objects standing on the soil candidates (see perceived_soil_voxels), each with
+// the columns around it in which no soil is labelled.
+ColumnSet columns_under_objects(const std::vector<VoxelKey>& candidates, const KeySet& occupied,
+                                const KeySet& unseen,
+                                const std::unordered_map<VoxelKey, double, KeyHash>& tolerance,
+                                double resolution_m) {
+  const KeySet soil(candidates.begin(), candidates.end());
+  ColumnSet columns;
+  KeySet feet;
+  for (const VoxelKey& c : candidates) {
+    for (int dz = 1; dz <= 2; ++dz) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          const VoxelKey n = c + VoxelKey(dx, dy, dz);
+          if (feet.count(n) || soil.count(n) || unseen.count(n) || !occupied.count(n) ||
+              !occupied.count(n + VoxelKey(0, 0, 1))) {
+            continue;
+          }
+          feet.insert(n);
+          const auto t = tolerance.find(n);
+          const int m = 1 + static_cast<int>(
+                                std::ceil((t == tolerance.end() ? 0.0 : t->second) / resolution_m));
+          for (int i = -m; i <= m; ++i) {
+            for (int j = -m; j <= m; ++j) columns.insert(Eigen::Vector2i(n.x() + i, n.y() + j));
+          }
+        }
+      }
+    }
+  }
+  return columns;
 }
 
 }  // namespace
@@ -142,6 +226,44 @@ std::vector<VoxelKey> terrain_voxels_near_surface(const std::vector<VoxelKey>& o
     if (c.z() - half <= highest + band_m) out.push_back(key);
   }
   return out;
+}
+
+std::vector<VoxelKey> perceived_soil_voxels(const std::vector<VoxelKey>& occupied,
+                                            double resolution_m, const Heightfield& surface,
+                                            const std::vector<Eigen::AlignedBox3d>& zones_W,
+                                            const VoxelTolerances& tolerances,
+                                            const std::vector<VoxelKey>& unseen) {
+  check_resolution(resolution_m, "perceived_soil_voxels");
+  if (surface.nx < 1 || surface.ny < 1 ||
+      surface.heights.size() != static_cast<size_t>(surface.nx) * surface.ny) {
+    throw std::invalid_argument("perceived_soil_voxels: empty or inconsistent surface (nx " +
+                                std::to_string(surface.nx) + ", ny " + std::to_string(surface.ny) +
+                                ")");
+  }
+  const auto tolerance = tolerance_index(tolerances);
+  const double half = 0.5 * resolution_m;
+  std::vector<VoxelKey> candidates;
+  for (const VoxelKey& key : occupied) {
+    const Eigen::Vector3d c = voxel_center(key, resolution_m);
+    if (std::none_of(zones_W.begin(), zones_W.end(),
+                     [&](const Eigen::AlignedBox3d& z) { return z.contains(c); })) {
+      continue;
+    }
+    const auto it = tolerance.find(key);
+    const double t = it == tolerance.end() ? 0.0 : it->second;
+    const Eigen::Vector2d reach = Eigen::Vector2d::Constant(half + t);
+    const double highest = highest_sample_over(surface, c.head<2>() - reach, c.head<2>() + reach);
+    if (c.z() - half <= highest + t) candidates.push_back(key);
+  }
+  const ColumnSet objects =
+      columns_under_objects(candidates, KeySet(occupied.begin(), occupied.end()),
+                            KeySet(unseen.begin(), unseen.end()), tolerance, resolution_m);
+  std::vector<VoxelKey> soil;
+  for (const VoxelKey& k : candidates) {
+    if (!objects.count(Eigen::Vector2i(k.x(), k.y()))) soil.push_back(k);
+  }
+  sort_unique(&soil);
+  return soil;
 }
 
 void fill_octree(const std::vector<VoxelKey>& keys, octomap::OcTree* tree) {

@@ -9,13 +9,16 @@
 /// occupied voxel stays forbidden. Two ways to make it:
 ///  - oracle maps (tests, benchmarks): the voxels the scene's terrain mesh passes through and no
 ///    other object's mesh does (a voxel shared by the truck and the ground stays forbidden);
-///  - perceived maps: terrain_voxels_near_surface() labels the occupied voxels that reach down to
-///    within `band_m` of the site's surveyed terrain surface (Scene::terrain) under them,
-///    optionally only inside dig zones (the run labels the task's dig zones only, so the bucket
-///    may touch perceived soil where it digs and nowhere else). A truck or obstacle voxel that
-///    near the ground would be allowed, so keep the band small (a voxel) or give the zones.
+///  - perceived maps: perceived_soil_voxels() labels, inside the task's dig zones only, the
+///    occupied voxels the site's terrain surface (the heightfield its mesh is made of) explains
+///    within each voxel's measurement tolerance (its sensors' range noise), except those under or
+///    beside something standing on the ground there (a pole, a truck wall, a worker): the bucket
+///    may touch perceived soil where it digs, as it may touch the terrain on the exact scene, and
+///    nothing else. terrain_voxels_near_surface() is the older rule (a fixed band over the
+///    analytic surface, no standing-object test), kept for oracle maps and benchmarks.
 #include <Eigen/Geometry>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "core/scene/scene.h"
@@ -60,6 +63,35 @@ VoxelMap voxel_map_from_octree(const octomap::OcTree& tree,
 std::vector<VoxelKey> terrain_voxels_near_surface(
     const std::vector<VoxelKey>& occupied, double resolution_m, const Terrain& terrain,
     double band_m, const std::vector<Eigen::AlignedBox3d>& zones_W = {});
+
+/// How far the measured contents of a voxel may lie from the surface they measured, per voxel
+/// key [m] (core/perception's voxel_measurement_tolerances: a multiple of its sensors' range
+/// sigma at the range of its farthest point). A key may repeat; its largest value counts.
+using VoxelTolerances = std::vector<std::pair<VoxelKey, double>>;
+
+/// The soil of a perceived map the bucket may touch: the dig allowance of the exact scene (the
+/// bucket may touch the terrain, nothing else) on a map without labels. Of `occupied`
+/// (resolution `resolution_m`, keys on OctoMap's grid), the voxels whose centre is inside one of
+/// `zones_W` and which
+///  - the terrain explains: the voxel's bottom lies at most t above the highest sample of
+///    `surface` over its footprint grown by t on each side, t its tolerance (`tolerances`, 0 for
+///    a voxel without one, e.g. unseen space an unknown-space policy filled): a point measured
+///    within t of the surface, on a steep wall up to t off sideways, or below it (soil dug or
+///    not seen). The highest sample of each cell bounds the cell's mesh (its triangles) and
+///    the sensors, Bullet and the exact scene all see that mesh, not the analytic terrain;
+///  - stand under or beside no object: an object's foot is a seen voxel (not in `unseen`) the
+///    terrain does not explain, with the voxel above it occupied too (one voxel alone is
+///    noise), lying one or two voxels above such a soil voxel in its column or a neighbouring
+///    one. No soil is labelled in the columns within 1 + ceil(t_foot / resolution) of a foot
+///    (the object's foot perceived up to t_foot sideways): the ground a pole stands on and its
+///    lowest voxels stay obstacles, as the exact scene forbids the bucket the pole there.
+/// Sorted. Throws std::invalid_argument for a resolution that is not positive, an empty
+/// `surface` or a negative or non-finite tolerance.
+std::vector<VoxelKey> perceived_soil_voxels(const std::vector<VoxelKey>& occupied,
+                                            double resolution_m, const Heightfield& surface,
+                                            const std::vector<Eigen::AlignedBox3d>& zones_W,
+                                            const VoxelTolerances& tolerances = {},
+                                            const std::vector<VoxelKey>& unseen = {});
 
 /// Marks `keys` occupied (clamping maximum) in `tree`, whose resolution is the keys' grid; prunes.
 void fill_octree(const std::vector<VoxelKey>& keys, octomap::OcTree* tree);

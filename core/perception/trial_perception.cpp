@@ -16,6 +16,45 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
+std::vector<std::pair<VoxelKey, double>> voxel_measurement_tolerances(
+    const FusedCloud& cloud, double resolution_m, const std::vector<Eigen::AlignedBox3d>& within_W,
+    double sigmas) {
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) {
+    throw std::invalid_argument("voxel_measurement_tolerances: resolution " +
+                                std::to_string(resolution_m) + " m, expected a positive length");
+  }
+  if (!(sigmas >= 0.0) || !std::isfinite(sigmas)) {
+    throw std::invalid_argument("voxel_measurement_tolerances: sigmas " + std::to_string(sigmas) +
+                                ", expected a number >= 0");
+  }
+  std::vector<std::pair<VoxelKey, double>> out;
+  for (const SensorCloud& c : cloud) {
+    for (const Eigen::Vector3f& pf : c.points_W) {
+      const Eigen::Vector3d p = pf.cast<double>();
+      if (!p.allFinite()) continue;
+      if (!within_W.empty() &&
+          std::none_of(within_W.begin(), within_W.end(),
+                       [&](const Eigen::AlignedBox3d& box) { return box.contains(p); })) {
+        continue;
+      }
+      const double r2 = (p - c.origin_W).squaredNorm();
+      out.emplace_back(voxel_key(p, resolution_m),
+                       sigmas * (c.range_sigma_m + r2 * c.range_sigma_per_m2));
+    }
+  }
+  // Per key, the largest first; then one entry per key.
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+    if (a.first.x() != b.first.x()) return a.first.x() < b.first.x();
+    if (a.first.y() != b.first.y()) return a.first.y() < b.first.y();
+    if (a.first.z() != b.first.z()) return a.first.z() < b.first.z();
+    return a.second > b.second;
+  });
+  out.erase(std::unique(out.begin(), out.end(),
+                        [](const auto& a, const auto& b) { return a.first == b.first; }),
+            out.end());
+  return out;
+}
+
 TrialPerception::TrialPerception(const Scene& scene, const Backhoe& robot,
                                  const PerceptionSettings& settings)
     : scene_(scene),

@@ -4,8 +4,10 @@
 /// processed by the perception pipeline into the OctoMap the planners' map backends use, with
 /// its perception time and its accuracy against the ground truth. For the runner.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/perception/faults.h"
@@ -14,6 +16,7 @@
 #include "core/perception/sensors.h"
 #include "core/robot/backhoe.h"
 #include "core/scene/scene.h"
+#include "core/scene/voxelize.h"
 
 namespace backhoe {
 
@@ -117,6 +120,18 @@ std::vector<Eigen::Vector4d> swing_sweep(const Backhoe& robot, const Eigen::Vect
 /// rest at the URDF's swing velocity and acceleration limits (1 rad/s^2, the planners' default
 /// cap, where the URDF has none; a trapezoid, or a triangle on a short leg) [s].
 double swing_sweep_duration_s(const Backhoe& robot, const std::vector<Eigen::Vector4d>& waypoints);
+/// How far the measured contents of each voxel of `cloud` may lie from the surface they
+/// measured: `sigmas` times the range sigma (SensorCloud::range_sigma_m + r^2 *
+/// range_sigma_per_m2) of its farthest-measured point, r that point's range from its sensor's
+/// origin [m]; per voxel key of `resolution_m` (OctoMap's grid), for the points inside one of
+/// `within_W` (every point when empty), one entry per voxel, sorted by key. What a perceived
+/// map's soil labelling allows a voxel (core/collision/voxel_map.h, perceived_soil_voxels).
+/// Throws std::invalid_argument for a resolution that is not positive or a negative or
+/// non-finite `sigmas`.
+std::vector<std::pair<VoxelKey, double>> voxel_measurement_tolerances(
+    const FusedCloud& cloud, double resolution_m, const std::vector<Eigen::AlignedBox3d>& within_W,
+    double sigmas = 3.0);
+
 /// The way-points of that sweep (q0, one end, the other end, q0): what the arm moves through.
 std::vector<Eigen::Vector4d> swing_sweep_waypoints(const Backhoe& robot, const Eigen::Vector4d& q0,
                                                    double sweep_rad);

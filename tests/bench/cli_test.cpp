@@ -261,14 +261,14 @@ TEST_F(Cli, RunWritesAResultForInterpolationOnTruckLoading) {
 // Issue 20: on a map perceived by a scan, the bucket may dig the perceived soil of the task's
 // dig zone, and the arm's own silhouette leaves no phantom voxel in its way. Every phase plans on
 // both sites that need no unseen obstacle (before: "goal configuration: stick_body touches map"
-// at the dig), and the dense check on the exact scene passes. rrtconnect plans its dig through
-// the via points (into the soil); on trench_digging the dmp digs, since rrtconnect's leg to the
-// via 0.2 m into the trench floor meets perceived voxels inside the trench that are not soil
-// ("bucket_side_left touches map"; before the legs its straight dig never entered the trench).
+// at the dig), and the dense check on the exact scene passes. rrtconnect plans its dig leg by
+// leg through the via points, on trench_digging into the trench floor against its end wall
+// (before the soil labels followed the mesh's walls and the sensors' noise: "leg 2 of 4 (to via
+// point 2): goal configuration: bucket_side_left touches map").
 TEST_F(Cli, ThePerceivedMapOfAScanLetsTheBucketDigItsSoil) {
   for (const auto& [site, planner, seed] :
        {std::tuple<std::string, std::string, int>{"truck_loading", "rrtconnect", 1},
-        std::tuple<std::string, std::string, int>{"trench_digging", "dmp", 4}}) {
+        std::tuple<std::string, std::string, int>{"trench_digging", "rrtconnect", 4}}) {
     const Output o = run_cli("run --scene " + kScenes + "/" + site + ".yaml --planner " + planner +
                              " --seed " + std::to_string(seed) +
                              " --backend octree --map-source perceived --scan-sweep 180 "
@@ -280,6 +280,8 @@ TEST_F(Cli, ThePerceivedMapOfAScanLetsTheBucketDigItsSoil) {
     for (const auto& phase : result["phases"]) {
       EXPECT_EQ(phase["status"], "Exact solution") << site << ": " << phase.dump(2);
     }
+    // Both digs have three via points: four legs, each solved.
+    EXPECT_EQ(result["phases"][0]["properties"].value("via legs INTEGER", 0.0), 4.0) << site;
     EXPECT_TRUE(result["path_valid"].get<bool>()) << site;
     EXPECT_EQ(result["perception"]["scan_frames"], 12);
     fs::remove_all(out_);
