@@ -3,15 +3,19 @@
 # baselines it argues against, unconstrained and with the bucket-angle band enforced, and the
 # way-point interpolation baseline, on the three shipped scenes. Each seed also draws a small
 # MotionBenchMaker-style variation of the truck, pile and obstacle poses (the same draw for
-# every planner, so the comparison is paired). This file plans on the octree the perception
-# pipeline builds from one frame of the sensor rig (the paper's set-up; execution is always scored
-# on the true scene); paper.yaml is the same comparison on the exact scene.
+# every planner, so the comparison is paired). This file is paper.yaml (same planners, seeds,
+# budget, variation and soil digging) planned on the octree the perception pipeline builds from
+# a 180 deg swing sweep of the sensor rig before the task (12 frames, its time counted in the
+# cycle), so the two are comparable trial by trial (issue 20); execution is always scored on
+# the true scene. In-loop frames (in-loop.yaml) are left out: they run at about 1.4x real time,
+# too slow for 720 trials.
 #   bench/run scenes/experiments/paper-perceived.yaml    (720 trials)
 name: paper-perceived
 description: >-
   DMP (with and without obstacle avoidance) and dgmp vs OMPL RRT / RRTConnect / PRM and A*, unconstrained
   and bucket-constrained, and way-point interpolation, on truck_loading, trench_digging and
-  cluttered_site, 20 seeds, planned on the perceived octree (0.1 m).
+  cluttered_site, 20 seeds, digging the soil, planned on the perceived octree (0.1 m) of a 180 deg
+  scan sweep.
 scenes: [truck_loading.yaml, trench_digging.yaml, cluttered_site.yaml]
 planners:
   - dmp
@@ -27,11 +31,12 @@ planners:
   - astar-constrained
   - interpolation
 collision:
-  - {backend: octree, map: perceived, resolution: 0.1}
+  - {backend: octree, map: perceived, resolution: 0.1, scan: {sweep_deg: 180, frames: 12}}
 seeds: {first: 1, count: 20}
 time_limit: 60         # per phase [s], wall clock: only the safety net of the budget below
 budget: {checks: 1000000, cpu_s: 30}  # per phase: the load-independent limits that decide results
 hydraulics: [false]
+dig: [soil]            # the bucket digs the cuttable soil of the dig site, as in paper.yaml
 perturbation:
   truck: {distribution: gaussian, xy_m: 0.15, yaw_deg: 3}
   pile: {distribution: uniform, xy_m: 0.3, height_m: 0.1}
