@@ -4,8 +4,8 @@
 # way-point interpolation baseline, on the three shipped scenes. Each seed also draws a small
 # MotionBenchMaker-style variation of the truck, pile and obstacle poses (the same draw for
 # every planner, so the comparison is paired). Planned on the exact scene; paper-perceived.yaml
-# is the same comparison on the octree the perception pipeline builds from one frame of the
-# sensor rig. `bench/run` runs this file (720 trials).
+# is the same comparison on the octree the perception pipeline builds from a 180 deg scan sweep
+# of the sensor rig. `bench/run` runs this file (720 trials).
 name: paper
 description: >-
   DMP (with and without obstacle avoidance) and dgmp vs OMPL RRT / RRTConnect / PRM and A*, unconstrained
