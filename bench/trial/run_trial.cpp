@@ -678,14 +678,24 @@ void record_moving_obstacles(const ExecutionResult& executed,
   }
 }
 
+// The trial's exact world as the execution's clearance world: it is of every scene mesh, the
+// execution's of the static ones, so only a scene without moving obstacles shares it.
+const CollisionWorld* shared_clearance_world(const Scene& scene, const PlanningWorld& world) {
+  for (const Obstacle& o : scene.obstacles) {
+    if (o.moves()) return nullptr;
+  }
+  return &world.exact;
+}
+
 // The joined trajectory in the Bullet harness against the true scene (core/sim).
 TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Trajectory& joined,
                              const TrialResult& result, const RunOptions& options,
-                             const fs::path& out_dir, std::vector<MovingObstacleResult>* moving) {
+                             const PlanningWorld& world, const fs::path& out_dir,
+                             std::vector<MovingObstacleResult>* moving) {
   const SimSettings sim = trial_sim_settings(options);
   const ExecutionResult executed =
       execute(robot, scene, joined, execution_phases(scene, result.task, result.phases, "run"), sim,
-              options.seed);
+              options.seed, nullptr, shared_clearance_world(scene, world));
   record_moving_obstacles(executed, moving);
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
@@ -1022,7 +1032,7 @@ Trajectory run_in_loop(const Backhoe& robot, const Scene& scene, Planner& planne
   if (first) {
     const SimSettings sim = trial_sim_settings(options);
     executed = execute(robot, scene, first->path, loop.execution_phases_ahead(first->path), sim,
-                       options.seed, &loop);
+                       options.seed, &loop, shared_clearance_world(scene, world));
   }
   InLoopMapping mapping = loop.finish(out_dir);
   if (executed) record_moving_obstacles(*executed, &result->moving_obstacles);
@@ -1258,8 +1268,8 @@ TrialSummary run_trial(const RunOptions& options) {
     result.trajectory_file = "trajectory.csv";
   }
   if (options.execute && result.solved && !joined.empty() && options.in_loop_hz <= 0.0) {
-    result.execution =
-        execute_trial(robot, scene, joined, result, options, out_dir, &result.moving_obstacles);
+    result.execution = execute_trial(robot, scene, joined, result, options, *world, out_dir,
+                                     &result.moving_obstacles);
   }
   if (result.execution) {
     result.executed_file = "executed.csv";

@@ -3,13 +3,16 @@
 #include <time.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <optional>
+#include <stdexcept>
 
+#include "core/collision/clearance_bound.h"
 #include "core/collision/fcl_scene_world.h"
 #include "core/scene/scene_mesh.h"
 #include "core/sim/execution.h"
@@ -128,7 +131,7 @@ class ExecutionRun {
   ExecutionRun(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
                uint64_t seed, std::chrono::steady_clock::time_point wall_start, double cpu_start_s,
-               ExecutionLoop* loop)
+               ExecutionLoop* loop, const CollisionWorld* clearance_world)
       : wall_start_(wall_start),
         cpu_start_s_(cpu_start_s),
         loop_(loop),
@@ -142,7 +145,11 @@ class ExecutionRun {
         dig_phase_(first_dig_phase(phases_, settings)),
         world_(robot, scene, world_settings(settings, dig_phase_), q_ref_, seed),
         struck_m3_(world_.cavity().struck_volume_m3),
-        exact_(robot, scene.robot.X_WB, static_scene_meshes(scene)),  // moving ones: world_
+        own_exact_(clearance_world ? nullptr : own_clearance_world(robot, scene)),
+        exact_(clearance_world ? checked_clearance_world(*clearance_world, robot, scene)
+                               : *own_exact_),
+        clearance_{BoundedClearance(exact_, allowance(false)),
+                   BoundedClearance(exact_, allowance(true))},
         controller_(robot, scene.robot.X_WB, settings, world_.effort_limits(),
                     settings.soil.bulk_density_kg_m3 * settings.soil.fill_level * struck_m3_) {
     bool target_set = false;
@@ -212,6 +219,24 @@ class ExecutionRun {
       if (p.kind == PhaseKind::kDig) return &p;
     }
     return nullptr;
+  }
+  /// The static scene's exact world (moving obstacles: world_, SimWorld::arm_distance_to).
+  static std::unique_ptr<FclSceneWorld> own_clearance_world(const Backhoe& robot,
+                                                            const Scene& scene) {
+    return std::make_unique<FclSceneWorld>(robot, scene.robot.X_WB, static_scene_meshes(scene));
+  }
+  static const CollisionWorld& checked_clearance_world(const CollisionWorld& world,
+                                                       const Backhoe& robot, const Scene& scene) {
+    if (&world.robot() != &robot || world.X_WB().matrix() != scene.robot.X_WB.matrix()) {
+      throw std::invalid_argument("execute: the clearance world '" + world.name() +
+                                  "' is of another robot or base pose than the execution's");
+    }
+    return world;
+  }
+  static ContactAllowance allowance(bool bucket_terrain) {
+    ContactAllowance allow;
+    allow.bucket_terrain = bucket_terrain;
+    return allow;
   }
   static SimSettings world_settings(const SimSettings& settings, const ExecutionPhase* dig) {
     SimSettings s = settings;
@@ -366,19 +391,16 @@ class ExecutionRun {
     report_.min_clearance_m = std::min(report_.min_clearance_m, d);
   }
 
-  /// The clearance every clearance_period_s. A sample that cannot lower the minimum is skipped:
-  /// the clearance at qc is at least that of the last computed sample less the farthest any arm
-  /// point moved since (joint_reach_bounds). That holds for the self pairs too: their distance
-  /// is the same seen from the proximal link, against which the distal one moves by the joints
-  /// between them alone. So when the bound is above the minimum so far the minimum stays as it
-  /// is. The bound counts the arm's motion only, so it skips the static scene's query alone; a
-  /// moving obstacle's distance is taken at every sample.
+  /// The clearance every clearance_period_s. A sample that cannot lower the minimum is skipped
+  /// (BoundedClearance, core/collision/clearance_bound.h): the clearance at qc is at least that
+  /// of the last computed sample of the same allowance less the farthest any arm point moved
+  /// since (joint_reach_bounds; self pairs included). So when the bound is above the minimum so
+  /// far the minimum stays as it is. The bound counts the arm's motion only, so it skips the
+  /// static scene's query alone; a moving obstacle's distance is taken at every sample.
   void sample_clearance(const ExecutionPhase& phase, const Eigen::Vector4d& q1, double t_traj) {
     if (t_traj + 1e-12 < next_clearance_t_) return;
     const CpuScope timed(&profile_.clearance_s);
     next_clearance_t_ += settings_.clearance_period_s;
-    ContactAllowance allow;
-    allow.bucket_terrain = phase.bucket_terrain_allowed;
     Eigen::Vector4d qc = q1;
     for (int j = 0; j < kNumJoints; ++j) {
       qc(j) = std::clamp(qc(j), robot_.limits()[j].lower_rad, robot_.limits()[j].upper_rad);
@@ -386,23 +408,19 @@ class ExecutionRun {
     for (MovingObstacleTrack& m : report_.moving_obstacles) {
       note_distance(&m, world_.arm_distance_to(m.name), t_traj);
     }
-    // FCL's distances are exact to far below this [m]; the margin keeps a skipped sample's value
-    // above the minimum even so.
-    constexpr double kBoundMargin_m = 1e-3;
-    if (last_clearance_ && last_clearance_allow_ == allow.bucket_terrain) {
-      const double moved = (qc - last_clearance_q_).cwiseAbs().dot(reach_);
-      if (last_clearance_m_ - moved > report_.min_clearance_m + kBoundMargin_m) {
-        ++profile_.clearance_skipped;
-        return;
-      }
+    BoundedClearance& bounded = clearance_[phase.bucket_terrain_allowed ? 1 : 0];
+    if (!settings_.skip_bounded_clearance) {
+      report_.min_clearance_m = std::min(report_.min_clearance_m, bounded.exact(qc));
+      ++profile_.clearance_queries;
+      return;
     }
-    const double d = exact_.clearance(qc, allow);
+    const BoundedClearanceValue d = bounded.at(qc, report_.min_clearance_m);
+    if (!d.exact) {
+      ++profile_.clearance_skipped;
+      return;
+    }
     ++profile_.clearance_queries;
-    report_.min_clearance_m = std::min(report_.min_clearance_m, d);
-    last_clearance_ = settings_.skip_bounded_clearance && std::isfinite(d);
-    last_clearance_m_ = d;
-    last_clearance_q_ = qc;
-    last_clearance_allow_ = allow.bucket_terrain;
+    report_.min_clearance_m = std::min(report_.min_clearance_m, d.value_m);
   }
 
   void classify(double t_traj) {
@@ -676,8 +694,11 @@ class ExecutionRun {
   const ExecutionPhase* dig_phase_;  ///< into phases_, which never changes
   SimWorld world_;
   double struck_m3_;
-  FclSceneWorld exact_;
-  const Eigen::Vector4d reach_ = joint_reach_bounds(robot_);
+  std::unique_ptr<FclSceneWorld> own_exact_;  ///< null when the caller gave the world
+  const CollisionWorld& exact_;
+  /// The clearance samples, bounded from the last computed one of the same allowance (index:
+  /// whether the bucket may touch the terrain).
+  std::array<BoundedClearance, 2> clearance_;
   JointController controller_;
   const ExecutionPhase* first_loaded_ = nullptr;
   const ExecutionPhase* first_dump_ = nullptr;  ///< the dump that sets the delivery target
@@ -704,12 +725,6 @@ class ExecutionRun {
   Eigen::Vector4d saturated_steps_ = Eigen::Vector4d::Zero();
   int64_t measured_steps_ = 0;
   ExecutionProfile profile_;
-  /// The last computed clearance sample: whether there is one to bound from, its value [m], its
-  /// configuration and whether the bucket could touch the terrain in it.
-  bool last_clearance_ = false;
-  double last_clearance_m_ = 0.0;
-  Eigen::Vector4d last_clearance_q_ = Eigen::Vector4d::Zero();
-  bool last_clearance_allow_ = false;
   bool scored_ = false;  ///< dig runs: the scoop has been counted
   bool filled_ = false;
   double fill_m3_ = 0.0;  ///< filled runs: the bulk volume in the bucket after settling
@@ -719,11 +734,11 @@ class ExecutionRun {
 
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
-                        uint64_t seed, ExecutionLoop* loop) {
+                        uint64_t seed, ExecutionLoop* loop, const CollisionWorld* clearance_world) {
   const auto wall_start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_seconds();
   return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start, cpu_start,
-                      loop)
+                      loop, clearance_world)
       .run();
 }
 

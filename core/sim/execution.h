@@ -23,6 +23,8 @@
 
 namespace backhoe {
 
+class CollisionWorld;  // core/collision/collision_world.h: the clearance samples' exact world
+
 /// Where the soil is when the trajectory starts.
 enum class SoilStart {
   /// In the bucket, settled at the first loaded phase (a carry/dump run).
@@ -538,8 +540,15 @@ class ExecutionLoop {
 /// not yet planned carry t_start_s = t_end_s = infinity (never active) until their segment
 /// arrives. A loop that hands over the segments of a trajectory one phase at a time gives the
 /// report of executing that trajectory whole.
+///
+/// `clearance_world`: the exact world of the scene's static meshes (an FclSceneWorld of
+/// static_scene_meshes(scene), or of scene_meshes(scene) when no obstacle moves) for `robot` at
+/// scene.robot.X_WB, e.g. the one the trial scored its paths on; null: execute builds its own
+/// (the BVHs of every mesh again). The report is the same either way. Throws
+/// std::invalid_argument when the world is of another robot or base pose.
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases, const SimSettings& settings,
-                        uint64_t seed, ExecutionLoop* loop = nullptr);
+                        uint64_t seed, ExecutionLoop* loop = nullptr,
+                        const CollisionWorld* clearance_world = nullptr);
 
 }  // namespace backhoe

@@ -10,7 +10,9 @@
 #include <limits>
 #include <optional>
 
+#include "core/collision/fcl_scene_world.h"
 #include "core/scene/scene.h"
+#include "core/scene/scene_mesh.h"
 #include "core/sim/execution.h"
 #include "tests/support/skip.h"
 #include "tests/support/test_worlds.h"
@@ -688,6 +690,37 @@ TEST(Execute, SkippedClearanceSamplesLeaveTheReportAsItIs) {
                           p.clearance_s + p.particles_s;
     EXPECT_LE(stages, p.total_s + 1e-6);
     EXPECT_GT(stages, 0.5 * p.total_s);  // the stages are most of it
+  }
+}
+
+// The trial's exact world (the one it scored its paths on) as the clearance world: the same
+// report as with the execution's own, none of its BVHs built again; a world of another base
+// pose is refused, naming the world.
+TEST(Execute, AGivenClearanceWorldGivesTheSameReport) {
+  const Backhoe robot = testing::shipped_backhoe();
+  const Scene scene = loading_scene();
+  for (const Obstacle& o : scene.obstacles) ASSERT_FALSE(o.moves()) << o.name;
+  const Trajectory traj =
+      moves({deg(0, 30, 90, 30), deg(-60, 35, 85, 25), deg(0, 30, 90, 30)}, {3.0, 3.0});
+  const FclSceneWorld exact(robot, scene);
+  const ExecutionResult own = execute(robot, scene, traj, {}, SimSettings{}, 12);
+  const ExecutionResult given = execute(robot, scene, traj, {}, SimSettings{}, 12, nullptr, &exact);
+  ASSERT_TRUE(std::isfinite(own.report.min_clearance_m));
+  EXPECT_EQ(own.report.min_clearance_m, given.report.min_clearance_m);
+  EXPECT_EQ(own.report.energy_j, given.report.energy_j);
+  EXPECT_EQ(own.report.spill_fraction, given.report.spill_fraction);
+  EXPECT_EQ(own.report.steps, given.report.steps);
+  EXPECT_EQ(own.profile.clearance_queries, given.profile.clearance_queries);
+  EXPECT_EQ(own.profile.clearance_skipped, given.profile.clearance_skipped);
+  Eigen::Isometry3d X_WB = scene.robot.X_WB;
+  X_WB.translate(Eigen::Vector3d(0.5, 0.0, 0.0));
+  const FclSceneWorld moved(robot, X_WB, scene_meshes(scene));
+  try {
+    execute(robot, scene, traj, {}, SimSettings{}, 12, nullptr, &moved);
+    FAIL() << "a clearance world of another base pose was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_THAT(e.what(), HasSubstr("clearance world 'exact'"));
+    EXPECT_THAT(e.what(), HasSubstr("another robot or base pose"));
   }
 }
 
