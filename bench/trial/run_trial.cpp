@@ -265,6 +265,9 @@ struct PlanningWorld {
   }
   FclSceneWorld exact;
   std::unique_ptr<CollisionWorld> map;
+  /// fast-exact: the fast checker on the scene's oracle map, whose clearance is a lower bound of
+  /// the exact scene's (the execution's clearance samples skip on it); null otherwise.
+  std::shared_ptr<const CollisionWorld> oracle_fast;
   std::optional<PerceptionResult> perception;
   /// Perceived maps: the rig and the map it fuses, kept for the in-loop frames.
   struct Mapping {
@@ -472,9 +475,9 @@ std::unique_ptr<PlanningWorld> make_planning_world(const Backhoe& robot, const S
   auto world = std::make_unique<PlanningWorld>(robot, scene);
   if (options.backend == CollisionBackend::kFastExact) {
     // The fast checker on the scene's oracle map in front of the exact scene (confirmed_world.h).
-    world->map = std::make_unique<ConfirmedWorld>(
-        world->exact,
-        std::make_shared<FastWorld>(robot, scene.robot.X_WB, oracle_map(scene, options)));
+    world->oracle_fast =
+        std::make_shared<FastWorld>(robot, scene.robot.X_WB, oracle_map(scene, options));
+    world->map = std::make_unique<ConfirmedWorld>(world->exact, world->oracle_fast);
   } else if (options.backend == CollisionBackend::kFast ||
              options.backend == CollisionBackend::kOctree) {
     VoxelMap map;
@@ -695,7 +698,7 @@ TrialExecution execute_trial(const Backhoe& robot, const Scene& scene, const Tra
   const SimSettings sim = trial_sim_settings(options);
   const ExecutionResult executed =
       execute(robot, scene, joined, execution_phases(scene, result.task, result.phases, "run"), sim,
-              options.seed, nullptr, shared_clearance_world(scene, world));
+              options.seed, nullptr, shared_clearance_world(scene, world), world.oracle_fast.get());
   record_moving_obstacles(executed, moving);
   write_execution_files(out_dir, executed);
   TrialExecution execution = trial_execution(executed, sim, options.seed);
@@ -1031,8 +1034,9 @@ Trajectory run_in_loop(const Backhoe& robot, const Scene& scene, Planner& planne
   std::optional<ExecutionResult> executed;
   if (first) {
     const SimSettings sim = trial_sim_settings(options);
-    executed = execute(robot, scene, first->path, loop.execution_phases_ahead(first->path), sim,
-                       options.seed, &loop, shared_clearance_world(scene, world));
+    executed =
+        execute(robot, scene, first->path, loop.execution_phases_ahead(first->path), sim,
+                options.seed, &loop, shared_clearance_world(scene, world), world.oracle_fast.get());
   }
   InLoopMapping mapping = loop.finish(out_dir);
   if (executed) record_moving_obstacles(*executed, &result->moving_obstacles);

@@ -131,7 +131,8 @@ class ExecutionRun {
   ExecutionRun(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
                uint64_t seed, std::chrono::steady_clock::time_point wall_start, double cpu_start_s,
-               ExecutionLoop* loop, const CollisionWorld* clearance_world)
+               ExecutionLoop* loop, const CollisionWorld* clearance_world,
+               const CollisionWorld* clearance_lower_bound)
       : wall_start_(wall_start),
         cpu_start_s_(cpu_start_s),
         loop_(loop),
@@ -150,6 +151,9 @@ class ExecutionRun {
                                : *own_exact_),
         clearance_{BoundedClearance(exact_, allowance(false)),
                    BoundedClearance(exact_, allowance(true))},
+        lower_bound_(clearance_lower_bound
+                         ? &checked_clearance_world(*clearance_lower_bound, robot, scene)
+                         : nullptr),
         controller_(robot, scene.robot.X_WB, settings, world_.effort_limits(),
                     settings.soil.bulk_density_kg_m3 * settings.soil.fill_level * struck_m3_) {
     bool target_set = false;
@@ -394,9 +398,10 @@ class ExecutionRun {
   /// The clearance every clearance_period_s. A sample that cannot lower the minimum is skipped
   /// (BoundedClearance, core/collision/clearance_bound.h): the clearance at qc is at least that
   /// of the last computed sample of the same allowance less the farthest any arm point moved
-  /// since (joint_reach_bounds; self pairs included). So when the bound is above the minimum so
-  /// far the minimum stays as it is. The bound counts the arm's motion only, so it skips the
-  /// static scene's query alone; a moving obstacle's distance is taken at every sample.
+  /// since (joint_reach_bounds; self pairs included), or the clearance of the lower-bound world
+  /// when there is one (asked first: microseconds against milliseconds). So when the bound is
+  /// above the minimum so far the minimum stays as it is. The bounds skip the static scene's
+  /// query alone; a moving obstacle's distance is taken at every sample.
   void sample_clearance(const ExecutionPhase& phase, const Eigen::Vector4d& q1, double t_traj) {
     if (t_traj + 1e-12 < next_clearance_t_) return;
     const CpuScope timed(&profile_.clearance_s);
@@ -409,6 +414,12 @@ class ExecutionRun {
       note_distance(&m, world_.arm_distance_to(m.name), t_traj);
     }
     BoundedClearance& bounded = clearance_[phase.bucket_terrain_allowed ? 1 : 0];
+    if (settings_.skip_bounded_clearance && lower_bound_ &&
+        lower_bound_->clearance(qc, allowance(phase.bucket_terrain_allowed)) >
+            report_.min_clearance_m + BoundedClearance::kMargin_m) {
+      ++profile_.clearance_skipped;
+      return;
+    }
     if (!settings_.skip_bounded_clearance) {
       report_.min_clearance_m = std::min(report_.min_clearance_m, bounded.exact(qc));
       ++profile_.clearance_queries;
@@ -699,6 +710,7 @@ class ExecutionRun {
   /// The clearance samples, bounded from the last computed one of the same allowance (index:
   /// whether the bucket may touch the terrain).
   std::array<BoundedClearance, 2> clearance_;
+  const CollisionWorld* lower_bound_;  ///< a lower bound of exact_'s clearance, or null
   JointController controller_;
   const ExecutionPhase* first_loaded_ = nullptr;
   const ExecutionPhase* first_dump_ = nullptr;  ///< the dump that sets the delivery target
@@ -734,11 +746,12 @@ class ExecutionRun {
 
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases_in, const SimSettings& settings,
-                        uint64_t seed, ExecutionLoop* loop, const CollisionWorld* clearance_world) {
+                        uint64_t seed, ExecutionLoop* loop, const CollisionWorld* clearance_world,
+                        const CollisionWorld* clearance_lower_bound) {
   const auto wall_start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_seconds();
   return ExecutionRun(robot, scene, trajectory, phases_in, settings, seed, wall_start, cpu_start,
-                      loop, clearance_world)
+                      loop, clearance_world, clearance_lower_bound)
       .run();
 }
 

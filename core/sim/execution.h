@@ -295,7 +295,9 @@ struct ExecutionProfile {
   double loop_s = 0.0;        ///< ExecutionLoop callbacks (perception and planning in the loop)
   double total_s = 0.0;       ///< the whole call, loop_s included
   int clearance_queries = 0;  ///< clearance samples computed with FCL
-  int clearance_skipped = 0;  ///< samples whose lower bound could not lower the minimum
+  /// Samples whose lower bound (from the last computed sample, or the clearance_lower_bound
+  /// world) could not lower the minimum.
+  int clearance_skipped = 0;
   /// The execution alone: total_s less loop_s [s of CPU time].
   double execution_s() const { return total_s - loop_s; }
 };
@@ -544,11 +546,18 @@ class ExecutionLoop {
 /// `clearance_world`: the exact world of the scene's static meshes (an FclSceneWorld of
 /// static_scene_meshes(scene), or of scene_meshes(scene) when no obstacle moves) for `robot` at
 /// scene.robot.X_WB, e.g. the one the trial scored its paths on; null: execute builds its own
-/// (the BVHs of every mesh again). The report is the same either way. Throws
-/// std::invalid_argument when the world is of another robot or base pose.
+/// (the BVHs of every mesh again). The report is the same either way.
+///
+/// `clearance_lower_bound`: a world whose clearance is a lower bound of the exact scene's at
+/// every configuration (FastWorld on the scene's oracle map: conservative spheres against a
+/// distance field of boxes that hold the meshes, core/collision/fast_world.h); a sample it puts
+/// above the minimum so far is not computed exactly, so the minimum is the same. Never a
+/// perceived map's world, which can miss what the scene has. Throws std::invalid_argument when
+/// either world is of another robot or base pose.
 ExecutionResult execute(const Backhoe& robot, const Scene& scene, const Trajectory& trajectory,
                         const std::vector<ExecutionPhase>& phases, const SimSettings& settings,
                         uint64_t seed, ExecutionLoop* loop = nullptr,
-                        const CollisionWorld* clearance_world = nullptr);
+                        const CollisionWorld* clearance_world = nullptr,
+                        const CollisionWorld* clearance_lower_bound = nullptr);
 
 }  // namespace backhoe

@@ -10,7 +10,9 @@
 #include <limits>
 #include <optional>
 
+#include "core/collision/fast_world.h"
 #include "core/collision/fcl_scene_world.h"
+#include "core/collision/voxel_map.h"
 #include "core/scene/scene.h"
 #include "core/scene/scene_mesh.h"
 #include "core/sim/execution.h"
@@ -694,8 +696,9 @@ TEST(Execute, SkippedClearanceSamplesLeaveTheReportAsItIs) {
 }
 
 // The trial's exact world (the one it scored its paths on) as the clearance world: the same
-// report as with the execution's own, none of its BVHs built again; a world of another base
-// pose is refused, naming the world.
+// report as with the execution's own, none of its BVHs built again; with the fast checker's
+// lower bound, fewer exact queries and the same minimum; a world of another base pose is
+// refused, naming the world.
 TEST(Execute, AGivenClearanceWorldGivesTheSameReport) {
   const Backhoe robot = testing::shipped_backhoe();
   const Scene scene = loading_scene();
@@ -712,6 +715,16 @@ TEST(Execute, AGivenClearanceWorldGivesTheSameReport) {
   EXPECT_EQ(own.report.steps, given.report.steps);
   EXPECT_EQ(own.profile.clearance_queries, given.profile.clearance_queries);
   EXPECT_EQ(own.profile.clearance_skipped, given.profile.clearance_skipped);
+  // The fast checker on the oracle map bounds the clearance from below: fewer exact queries,
+  // the same minimum to the bit.
+  const FastWorld fast(robot, scene.robot.X_WB, oracle_voxel_map(scene, 0.1));
+  const ExecutionResult bounded =
+      execute(robot, scene, traj, {}, SimSettings{}, 12, nullptr, &exact, &fast);
+  EXPECT_EQ(own.report.min_clearance_m, bounded.report.min_clearance_m);
+  EXPECT_EQ(own.report.energy_j, bounded.report.energy_j);
+  EXPECT_LT(bounded.profile.clearance_queries, own.profile.clearance_queries);
+  EXPECT_EQ(bounded.profile.clearance_queries + bounded.profile.clearance_skipped,
+            own.profile.clearance_queries + own.profile.clearance_skipped);
   Eigen::Isometry3d X_WB = scene.robot.X_WB;
   X_WB.translate(Eigen::Vector3d(0.5, 0.0, 0.0));
   const FclSceneWorld moved(robot, X_WB, scene_meshes(scene));
