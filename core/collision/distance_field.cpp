@@ -205,16 +205,6 @@ DistanceField::DistanceField(const std::vector<VoxelKey>& occupied, double resol
   for (uint16_t& c : coarse_mm_) c = static_cast<uint16_t>(std::max(0, c - pad_mm));
 }
 
-float DistanceField::outside_bound(float x, float y, float z) const {
-  const float p[3] = {x, y, z};
-  float sq = 0.0f;
-  for (int a = 0; a < 3; ++a) {
-    const float d = std::max({box_lo_[a] - p[a], 0.0f, p[a] - box_hi_[a]});
-    sq += d * d;
-  }
-  return std::sqrt(sq);
-}
-
 bool DistanceField::sphere_free_fine(float x, float y, float z, float r) const {
   if (values_mm_.empty()) return true;
   const float f[3] = {(x - origin_[0]) * inv_res_ - 0.5f, (y - origin_[1]) * inv_res_ - 0.5f,

@@ -21,6 +21,7 @@
 /// fine bound over each): 64 times smaller, it stays in cache, and it settles most spheres in
 /// the open, where a fine lookup would be a cache miss.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -134,7 +135,17 @@ class DistanceField {
     return (static_cast<size_t>(iz >> kCoarseShift) * cny_ + (iy >> kCoarseShift)) * cnx_ +
            (ix >> kCoarseShift);
   }
-  float outside_bound(float x, float y, float z) const;
+  /// Distance from p to the occupied voxels' bounding box (inline: spheres above the grid
+  /// ask it often).
+  float outside_bound(float x, float y, float z) const {
+    const float p[3] = {x, y, z};
+    float sq = 0.0f;
+    for (int a = 0; a < 3; ++a) {
+      const float d = std::max(std::max(box_lo_[a] - p[a], 0.0f), p[a] - box_hi_[a]);
+      sq += d * d;
+    }
+    return std::sqrt(sq);
+  }
 
   static constexpr int kCoarseShift = 2;  ///< coarse cells are 4 x 4 x 4 fine cells
 

@@ -148,7 +148,7 @@ struct FastWorld::Impl {
   // those found at the leaves.
   uint16_t near_mm = 0;
   int certificate_pieces = 0;  // FastWorldOptions::certificate_pieces
-  // Index into env_shapes of the shape that found the last collision (invalid_lanes()).
+  // Index into live_shapes of the shape that found the last collision (invalid_lanes()).
   mutable std::atomic<int> last_hit{0};
   // Certificates of configuration cells, built once: the joint-limit box of the joints that
   // move a shape (the house: the swing; the boom: swing and boom) or that set a self pair's
@@ -160,6 +160,7 @@ struct FastWorld::Impl {
     int n[kNumJoints] = {}, stride[kNumJoints] = {};
     float lo[kNumJoints] = {}, inv_w[kNumJoints] = {};
     bool pairs = false;      // items are self pairs, else shapes
+    bool live = true;        // some item is not certified in every cell
     std::vector<int> items;  // at most 16
     std::vector<uint16_t> bits;
     int cell(const float* q) const {  // q: one float per joint
@@ -188,7 +189,13 @@ struct FastWorld::Impl {
   // origin along the chain [m] (0 for joints after the link).
   double lever[kNumLinks][kNumJoints + 1] = {};
   std::vector<int> env_shapes;  // shapes tested against the map (not the undercarriage)
+  // The env shapes a check tests, in their order: those the cell tables do not certify in
+  // every cell (clearance() still bounds every env shape).
+  std::vector<int> live_shapes;
   std::vector<std::pair<int, int>> self_pairs;
+  // The self pairs a check tests: those the cell tables do not certify in every cell (a pair
+  // free whatever the configuration is never tested; all pairs without tables).
+  std::vector<int> live_pairs;
   std::vector<char> bucket;
   float tip_L[3] = {0, 0, 0};  // bucket tip in the bucket link frame
   // Box shapes in their link frame (self collision of two boxes is an exact OBB test).
@@ -454,7 +461,7 @@ struct FastWorld::Impl {
     const int shapes = std::min<int>(kMaxShapes, static_cast<int>(model.shapes.size()));
     // Root centres only of the shapes of pairs still open.
     uint32_t need = 0;
-    for (size_t p = 0; p < self_pairs.size(); ++p) {
+    for (int p : live_pairs) {
       if (pair_masks != nullptr && (mask & pair_masks[p]) == 0) continue;
       const auto [a, b] = self_pairs[p];
       if (a < shapes) need |= 1u << a;
@@ -471,7 +478,7 @@ struct FastWorld::Impl {
         }
       }
     }
-    for (size_t p = 0; p < self_pairs.size(); ++p) {
+    for (int p : live_pairs) {
       const Mask pair_mask = pair_masks != nullptr ? mask & pair_masks[p] : mask;
       if (pair_mask == 0) continue;
       const auto [a, b] = self_pairs[p];
@@ -526,18 +533,27 @@ struct FastWorld::Impl {
     for (size_t t = 0; t < tables.size(); ++t) {
       // A table whose items the caller's masks already close in every lane is not read.
       const Mask* item_masks = tables[t].pairs ? pair_masks : shape_masks;
-      bool needed = item_masks == nullptr;
-      for (size_t k = 0; !needed && k < tables[t].items.size(); ++k) {
+      bool needed = tables[t].live && item_masks == nullptr;
+      for (size_t k = 0; tables[t].live && !needed && k < tables[t].items.size(); ++k) {
         needed = (mask & item_masks[tables[t].items[k]]) != 0;
       }
       if (!needed) {
         std::fill(cell_bits[t], cell_bits[t] + W, uint16_t{0});
         continue;
       }
-      for (int l = 0; l < W; ++l) {
-        const float ql[kNumJoints] = {q[0][l], q[1][l], q[2][l], q[3][l]};
-        cell_bits[t][l] = tables[t].bits[tables[t].cell(ql)];
+      // CellTable::cell() of every lane, the same arithmetic in loops over the lanes.
+      const CellTable& table = tables[t];
+      int32_t index[W] = {};
+      for (int d = 0; d < table.dims; ++d) {
+        const float* qd = q[table.first + d];
+        const float lo = table.lo[d], inv_w = table.inv_w[d];
+        const int top = table.n[d] - 1, stride = table.stride[d];
+        for (int l = 0; l < W; ++l) {
+          const int c = static_cast<int>((qd[l] - lo) * inv_w);
+          index[l] += std::min(std::max(c, 0), top) * stride;
+        }
       }
+      for (int l = 0; l < W; ++l) cell_bits[t][l] = table.bits[index[l]];
     }
     const auto cleared = [&](int8_t table, int8_t bit) {
       Mask lanes = 0;
@@ -548,11 +564,11 @@ struct FastWorld::Impl {
     // The shape that last found a collision first (a move-to-front hint, learnt from the
     // checks: consecutive checks of a planner are close), then the others in their order. The
     // answer does not depend on the order, only the time to the first hit.
-    const int num_env = static_cast<int>(env_shapes.size());
+    const int num_env = static_cast<int>(live_shapes.size());
     const int first = std::min(last_hit.load(std::memory_order_relaxed), num_env - 1);
     for (int k = -1; k < num_env; ++k) {
       if (k == first) continue;
-      const int s = env_shapes[k < 0 ? first : k];
+      const int s = live_shapes[k < 0 ? first : k];
       Mask lanes = shape_masks != nullptr ? mask & shape_masks[s] : mask;
       if (!tables.empty()) lanes &= ~cleared(shape_table[s], shape_bit[s]);
       if (lanes == 0) continue;
@@ -571,7 +587,7 @@ struct FastWorld::Impl {
     }
     if (tables.empty()) return self_hits<W>(X, mask, pair_masks);
     Mask pairs_open[kMaxTablePairs];
-    for (size_t p = 0; p < self_pairs.size(); ++p) {
+    for (int p : live_pairs) {
       pairs_open[p] =
           (pair_masks != nullptr ? pair_masks[p] : ~0u) & ~cleared(pair_table[p], pair_bit[p]);
     }
@@ -824,6 +840,8 @@ FastWorld::FastWorld(const Backhoe& robot, const Eigen::Isometry3d& X_WB, const 
     const double near_m = std::sqrt(3.0) / 2.0 * options.spheres.max_leaf_m;
     m.near_mm = static_cast<uint16_t>(std::clamp(std::floor(near_m * 1000.0) - 2.0, 0.0, 60000.0));
   }
+  for (size_t p = 0; p < m.self_pairs.size(); ++p) m.live_pairs.push_back(static_cast<int>(p));
+  m.live_shapes = m.env_shapes;
   m.build_tables();
 }
 
@@ -910,6 +928,26 @@ void FastWorld::Impl::build_tables() {
       if (!items.empty()) make(near, far - near, true, items);
     }
   }
+  // Items certified in every cell of their table are free whatever the configuration: they
+  // leave the lists a check walks, and a table with nothing else is not read.
+  for (CellTable& t : tables) {
+    uint16_t always = 0xffff;
+    for (uint16_t b : t.bits) always &= b;
+    t.live = false;
+    for (size_t k = 0; k < t.items.size(); ++k) {
+      if ((always >> k) & 1u) {
+        if (t.pairs) {
+          live_pairs.erase(std::remove(live_pairs.begin(), live_pairs.end(), t.items[k]),
+                           live_pairs.end());
+        } else {
+          live_shapes.erase(std::remove(live_shapes.begin(), live_shapes.end(), t.items[k]),
+                            live_shapes.end());
+        }
+      } else {
+        t.live = true;
+      }
+    }
+  }
 }
 
 FastWorld::~FastWorld() = default;
@@ -990,22 +1028,22 @@ PointProximity FastWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const 
   return out;
 }
 
-bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
-                                   int segments, const ContactAllowance& allow) const {
-  // The configurations q0 + i / segments (q1 - q0), i = 1 .. segments, in bisection order (q1,
-  // then the midpoints of ever finer halves), checked kPacket at a time in one fused FK and
-  // sphere-tree pass (VAMP's several configurations per call), without the per-check overhead
-  // of is_valid (limits hold on the whole segment: they are a box). A packet with a lane in
-  // collision ends the check.
-  constexpr int kPacket = 8;
-  thread_local std::vector<int> order;
-  thread_local std::vector<char> done;
+namespace {
+
+// 1 .. segments in bisection order (segments, then the midpoints of ever finer halves), built
+// once per segment count and thread (planners use a few counts over and over).
+const std::vector<int>& bisection_order(int segments) {
+  constexpr int kCached = 4096;
+  thread_local std::vector<std::vector<int>> cache(kCached + 1);
+  thread_local std::vector<int> uncached;
+  std::vector<int>& order = segments <= kCached ? cache[segments] : uncached;
+  if (!order.empty() && segments <= kCached) return order;
   order.clear();
   order.push_back(segments);
   if (segments >= 2) {
-    done.assign(static_cast<size_t>(segments) + 1, 0);
+    std::vector<char> done(static_cast<size_t>(segments) + 1, 0);
     done[0] = done[segments] = 1;
-    // Bisection order without a queue: at level L the odd multiples of segments / 2^L.
+    // Without a queue: at level L the odd multiples of segments / 2^L.
     for (int step = segments; step > 1;) {
       const int half = step / 2;
       for (int lo = 0; lo < segments; lo += step) {
@@ -1020,6 +1058,20 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
       if (!done[i]) order.push_back(i);
     }
   }
+  return order;
+}
+
+}  // namespace
+
+bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vector4d& q1,
+                                   int segments, const ContactAllowance& allow) const {
+  // The configurations q0 + i / segments (q1 - q0), i = 1 .. segments, in bisection order (q1,
+  // then the midpoints of ever finer halves), checked kPacket at a time in one fused FK and
+  // sphere-tree pass (VAMP's several configurations per call), without the per-check overhead
+  // of is_valid (limits hold on the whole segment: they are a box). A packet with a lane in
+  // collision ends the check.
+  constexpr int kPacket = 8;
+  const std::vector<int>& order = bisection_order(segments);
   // Certificates first: the shapes and self pairs free over the whole motion (their spheres
   // grown by how far they can move, Impl::certify_motion), then, for what is still open, over
   // its halves (when each keeps at least two configurations). A packet tests
@@ -1080,6 +1132,19 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
   for (size_t first = 0; first < order.size() && ok; first += kPacket) {
     const int n = static_cast<int>(std::min<size_t>(kPacket, order.size() - first));
     // The piece of configuration i (i / segments in [k / pieces, (k + 1) / pieces]).
+    const Mask mask = n == 32 ? ~0u : (1u << n) - 1u;
+    float q[kNumJoints][kPacket];
+    for (int l = 0; l < kPacket; ++l) {
+      const int i = order[first + std::min(l, n - 1)];
+      const Eigen::Vector4d qi = i == segments ? q1 : Eigen::Vector4d(q0 + i * dq);
+      for (int j = 0; j < kNumJoints; ++j) q[j][l] = static_cast<float>(qi(j));
+    }
+    checks += static_cast<uint64_t>(n);
+    if (m.certificate_pieces == 0) {
+      // Nothing certified: every shape and pair in every lane.
+      ok = m.invalid_lanes<kPacket>(q, mask, allow) == 0;
+      continue;
+    }
     std::fill(shape_masks.begin(), shape_masks.end(), 0u);
     std::fill(pair_masks.begin(), pair_masks.end(), 0u);
     Mask any = 0;
@@ -1096,15 +1161,7 @@ bool FastWorld::do_is_motion_valid(const Eigen::Vector4d& q0, const Eigen::Vecto
     }
     for (Mask s : shape_masks) any |= s;
     for (Mask p : pair_masks) any |= p;
-    checks += static_cast<uint64_t>(n);
     if (any == 0) continue;
-    float q[kNumJoints][kPacket];
-    for (int l = 0; l < kPacket; ++l) {
-      const int i = order[first + std::min(l, n - 1)];
-      const Eigen::Vector4d qi = i == segments ? q1 : Eigen::Vector4d(q0 + i * dq);
-      for (int j = 0; j < kNumJoints; ++j) q[j][l] = static_cast<float>(qi(j));
-    }
-    const Mask mask = n == 32 ? ~0u : (1u << n) - 1u;
     ok = m.invalid_lanes<kPacket>(q, mask, allow, shape_masks.data(), pair_masks.data()) == 0;
   }
   count_checks(checks);
