@@ -24,10 +24,17 @@ struct RayHit {
 enum class RayBatchMode { kSingle, kPacket8, kStream };
 
 /// An Embree scene built once from world-frame meshes; cast() is const and thread-safe.
+/// A caster can be layered over a base caster: it then holds the base's meshes (indices
+/// 0 .. base->num_meshes() - 1, the base's acceleration structure shared, not rebuilt) and its
+/// own after them, and finds the nearer of the two hits. The sensors build the static scene
+/// once and layer the arm and the moving obstacles of each frame over it.
 class RayCaster {
  public:
   /// Builds the acceleration structure. Empty meshes are skipped (they can never be hit).
   explicit RayCaster(const std::vector<TriangleMesh>& meshes);
+  /// `meshes` layered over `base` (not null): the same hits as one caster of the base's
+  /// meshes followed by `meshes`, up to which of two surfaces at exactly the same distance wins.
+  RayCaster(std::shared_ptr<const RayCaster> base, const std::vector<TriangleMesh>& meshes);
   ~RayCaster();
   RayCaster(const RayCaster&) = delete;
   RayCaster& operator=(const RayCaster&) = delete;
@@ -47,8 +54,10 @@ class RayCaster {
 
  private:
   struct Impl;
+  void build(const std::vector<TriangleMesh>& meshes, int first_mesh);
+  std::shared_ptr<const RayCaster> base_;
   std::unique_ptr<Impl> impl_;
-  std::vector<std::string> categories_;
+  std::vector<std::string> categories_;  // the base's first
 };
 
 }  // namespace backhoe

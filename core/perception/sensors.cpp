@@ -3,6 +3,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include <boost/random/normal_distribution.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -49,64 +51,113 @@ void validate_laser_spec(const LaserSpec& s) {
   }
 }
 
-// Value noise on the integer lattice (hash -> [0, 1]) with smooth trilinear interpolation.
-double lattice(int64_t x, int64_t y, int64_t z) {
-  const uint64_t h = splitmix64(static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^
-                                splitmix64(static_cast<uint64_t>(y) * 0xC2B2AE3D27D4EB4Full ^
-                                           splitmix64(static_cast<uint64_t>(z))));
-  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
+// The procedural texture: value noise (a hash of each integer lattice point -> [0, 1], smooth
+// trilinear interpolation between them) in four octaves, from 3.5 cm (a few pixels at the
+// stereo's near range) to 0.7 m: wavelength [m] (times the surface's scale), weight and
+// lattice offset.
+constexpr int kOctaves = 4;
+const float kWavelength_m[kOctaves] = {0.035f, 0.1f, 0.3f, 0.7f};
+const Eigen::Array4f kWeight(0.4f, 0.3f, 0.2f, 0.1f);
+const Eigen::Array4f kOffsetX(0.0f, 17.1f, -4.2f, 8.8f), kOffsetY(0.0f, 3.3f, 9.9f, -2.5f),
+    kOffsetZ(0.0f, 5.7f, 1.3f, 6.1f);
+
+// The value of lattice point (x, y, z), in [0, 1).
+float lattice(int32_t x, int32_t y, int32_t z) {
+  const uint64_t h =
+      splitmix64(static_cast<uint64_t>(static_cast<uint32_t>(x)) * 0x9E3779B97F4A7C15ull +
+                 static_cast<uint64_t>(static_cast<uint32_t>(y)) * 0xC2B2AE3D27D4EB4Full +
+                 static_cast<uint64_t>(static_cast<uint32_t>(z)) * 0x165667B19E3779F9ull);
+  return static_cast<float>(h >> 40) * (1.0f / 16777216.0f);
 }
 
-double value_noise(const Eigen::Vector3d& p) {
-  const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
-  const auto ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy),
-             iz = static_cast<int64_t>(fz);
-  auto smooth = [](double t) { return t * t * (3.0 - 2.0 * t); };
-  const double tx = smooth(p.x() - fx), ty = smooth(p.y() - fy), tz = smooth(p.z() - fz);
-  double c[2][2];
-  for (int a = 0; a < 2; ++a) {
+// A surface's texture, by mesh category: mean albedo, and each octave's lattice frequency
+// 1 / (wavelength * scale).
+struct Surface {
+  float base = 0.6f;
+  Eigen::Array4f frequency;
+  explicit Surface(const std::string& category) {
+    float scale = 1.0f;
+    if (category == "terrain") {
+      base = 0.55f;
+    } else if (category == "truck") {
+      base = 0.7f;
+      scale = 0.8f;
+    } else if (category == "robot") {
+      base = 0.5f;
+      scale = 1.2f;
+    }
+    for (int k = 0; k < kOctaves; ++k) frequency[k] = 1.0f / (kWavelength_m[k] * scale);
+  }
+};
+
+// The texture of one image, its four octaves evaluated side by side (one SIMD lane each). Each
+// octave keeps the eight lattice values of the cell it last fell in: neighbouring pixels mostly
+// fall in the same cell of every octave (the finest spans a few pixels within the stereo's
+// range), so a lattice point is hashed only when an octave enters a new cell.
+class Texture {
+ public:
+  /// Albedo in [0, 1] of a world point: fixed in W, so both cameras see the same pattern.
+  float albedo(const Eigen::Vector3f& p_W, const Surface& s) {
+    // Lattice coordinates, kept where a 32-bit cell index cannot overflow.
+    const Eigen::Array4f x = (p_W.x() * s.frequency + kOffsetX).max(-1e9f).min(1e9f);
+    const Eigen::Array4f y = (p_W.y() * s.frequency + kOffsetY).max(-1e9f).min(1e9f);
+    const Eigen::Array4f z = (p_W.z() * s.frequency + kOffsetZ).max(-1e9f).min(1e9f);
+    const Eigen::Array4i ix = floor_int(x), iy = floor_int(y), iz = floor_int(z);
+    for (int k = 0; k < kOctaves; ++k) {
+      if (ix[k] != ix_[k] || iy[k] != iy_[k] || iz[k] != iz_[k]) enter(k, ix[k], iy[k], iz[k]);
+    }
+    const Eigen::Array4f tx = smooth(x - ix.cast<float>()), ty = smooth(y - iy.cast<float>()),
+                         tz = smooth(z - iz.cast<float>());
+    // corner_[(b * 2 + a) * 2 + c]: the lattice value at offset (c, a, b) of each octave's cell.
+    Eigen::Array4f along_x[4];
+    for (int i = 0; i < 4; ++i) {
+      along_x[i] = corner_[2 * i] + tx * (corner_[2 * i + 1] - corner_[2 * i]);
+    }
+    const Eigen::Array4f along_y0 = along_x[0] + ty * (along_x[1] - along_x[0]);
+    const Eigen::Array4f along_y1 = along_x[2] + ty * (along_x[3] - along_x[2]);
+    const float n = (kWeight * (along_y0 + tz * (along_y1 - along_y0))).sum();
+    return std::clamp(s.base * (0.25f + 1.5f * n), 0.0f, 1.0f);
+  }
+
+ private:
+  static Eigen::Array4i floor_int(const Eigen::Array4f& v) {
+    const Eigen::Array4i i = v.cast<int>();  // towards zero
+    return (v < i.cast<float>()).select(i - 1, i);
+  }
+  static Eigen::Array4f smooth(const Eigen::Array4f& t) { return t * t * (3.0f - 2.0f * t); }
+  void enter(int k, int32_t x, int32_t y, int32_t z) {
+    ix_[k] = x;
+    iy_[k] = y;
+    iz_[k] = z;
     for (int b = 0; b < 2; ++b) {
-      c[a][b] = lattice(ix, iy + a, iz + b) * (1 - tx) + lattice(ix + 1, iy + a, iz + b) * tx;
+      for (int a = 0; a < 2; ++a) {
+        for (int c = 0; c < 2; ++c) corner_[(b * 2 + a) * 2 + c][k] = lattice(x + c, y + a, z + b);
+      }
     }
   }
-  const double c0 = c[0][0] * (1 - ty) + c[1][0] * ty;
-  const double c1 = c[0][1] * (1 - ty) + c[1][1] * ty;
-  return c0 * (1 - tz) + c1 * tz;
-}
+  Eigen::Array4i ix_ = Eigen::Array4i::Constant(std::numeric_limits<int32_t>::min()),
+                 iy_ = Eigen::Array4i::Zero(), iz_ = Eigen::Array4i::Zero();
+  Eigen::Array4f corner_[8];
+};
 
-// Albedo in [0, 1] of a world point: a three-octave texture fixed in W so both cameras see it.
-double albedo(const Eigen::Vector3d& p_W, const std::string& category) {
-  double base = 0.6;
-  double scale = 1.0;
-  if (category == "terrain") {
-    base = 0.55;
-  } else if (category == "truck") {
-    base = 0.7;
-    scale = 0.8;
-  } else if (category == "robot") {
-    base = 0.5;
-    scale = 1.2;
-  }
-  // Octaves from 3.5 cm (a few pixels at the stereo's near range) to 0.7 m.
-  const double n = 0.4 * value_noise(p_W / (0.035 * scale)) +
-                   0.3 * value_noise(p_W / (0.1 * scale) + Eigen::Vector3d(17.1, 3.3, 5.7)) +
-                   0.2 * value_noise(p_W / (0.3 * scale) + Eigen::Vector3d(-4.2, 9.9, 1.3)) +
-                   0.1 * value_noise(p_W / (0.7 * scale) + Eigen::Vector3d(8.8, -2.5, 6.1));
-  return std::clamp(base * (0.25 + 1.5 * n), 0.0, 1.0);
-}
-
+// Image noise: Boost's normal_distribution (the ziggurat of Marsaglia and Tsang, exact N(0, 1))
+// on the 64-bit Mersenne twister seeded from the frame's seed; libstdc++'s polar method spent
+// more time in its rejection loop and log than the texture. One draw per pixel, in row order.
 void render_image(const RayCaster& caster, const StereoSpec& spec, const Eigen::Isometry3d& X_WC,
                   uint64_t seed, GreyImage& image) {
   image.width = spec.width_px;
   image.height = spec.height_px;
-  image.pixels.assign(static_cast<size_t>(spec.width_px) * spec.height_px, 0);
+  image.pixels.resize(static_cast<size_t>(spec.width_px) * spec.height_px);
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 1.0);
+  boost::random::normal_distribution<double> noise(0.0, 1.0);
   const double cx = 0.5 * (spec.width_px - 1), cy = 0.5 * (spec.height_px - 1);
   const Eigen::Vector3f o = X_WC.translation().cast<float>();
   const Eigen::Matrix3d R = X_WC.linear();
-  const Eigen::Vector3d sun = Eigen::Vector3d(0.3, 0.2, 1.0).normalized();
+  const Eigen::Vector3f sun = Eigen::Vector3f(0.3f, 0.2f, 1.0f).normalized();
   const float far = static_cast<float>(std::max(spec.max_range_m, 1.0) * 4.0);
+  std::vector<Surface> surfaces;
+  for (int m = 0; m < caster.num_meshes(); ++m) surfaces.emplace_back(caster.category(m));
+  Texture texture;
   std::vector<Eigen::Vector3f> dirs(static_cast<size_t>(spec.width_px));
   std::vector<RayHit> hits;
   for (int v = 0; v < spec.height_px; ++v) {
@@ -116,18 +167,19 @@ void render_image(const RayCaster& caster, const StereoSpec& spec, const Eigen::
       dirs[static_cast<size_t>(u)] = (R * d_C.normalized()).cast<float>();
     }
     caster.cast_batch(o, dirs, 0.05f, far, hits);
+    uint8_t* row = image.pixels.data() + static_cast<size_t>(v) * spec.width_px;
     for (int u = 0; u < spec.width_px; ++u) {
       const Eigen::Vector3f& d_W = dirs[static_cast<size_t>(u)];
       const RayHit& hit = hits[static_cast<size_t>(u)];
-      double grey = 190.0;  // sky: flat, nothing to match
+      float grey = 190.0f;  // sky: flat, nothing to match
       if (hit.hit) {
-        const Eigen::Vector3d p = (o + hit.distance_m * d_W).cast<double>();
-        const double shade = 0.35 + 0.65 * std::max(0.0, hit.normal_W.cast<double>().dot(sun));
-        grey = 255.0 * albedo(p, caster.category(hit.mesh)) * shade;
+        const Eigen::Vector3f p = o + hit.distance_m * d_W;
+        const float shade = 0.35f + 0.65f * std::max(0.0f, hit.normal_W.dot(sun));
+        grey = 255.0f * texture.albedo(p, surfaces[static_cast<size_t>(hit.mesh)]) * shade;
       }
-      grey += spec.image_noise_std * noise(rng);
-      image.pixels[static_cast<size_t>(v) * spec.width_px + u] =
-          static_cast<uint8_t>(std::clamp(std::lround(grey), 0L, 255L));
+      grey += static_cast<float>(spec.image_noise_std * noise(rng));
+      // Rounds half away from zero, as std::lround did, after the clamp.
+      row[u] = static_cast<uint8_t>(std::clamp(grey, 0.0f, 255.0f) + 0.5f);
     }
   }
 }
@@ -419,13 +471,17 @@ SensorCloud disparity_to_cloud(const DisparityImage& disparity, const StereoSpec
 }
 
 SensorSimulator::SensorSimulator(const Scene& scene, const Backhoe& robot, LaserSimSettings laser)
-    : scene_(scene), robot_(robot), laser_(laser), static_meshes_(static_scene_meshes(scene)) {}
+    : scene_(scene),
+      robot_(robot),
+      laser_(laser),
+      static_meshes_(static_scene_meshes(scene)),
+      static_caster_(std::make_shared<const RayCaster>(static_meshes_)) {}
 
 SensorFrame SensorSimulator::simulate(const Eigen::Vector4d& q, uint64_t seed, double t_s) const {
-  std::vector<TriangleMesh> meshes = static_meshes_;
-  for (TriangleMesh& m : moving_obstacle_meshes(scene_, t_s)) meshes.push_back(std::move(m));
-  for (TriangleMesh& m : robot_meshes(robot_, scene_.robot.X_WB, q)) meshes.push_back(std::move(m));
-  const RayCaster caster(meshes);
+  // Only what moves is built per frame, layered over the static scene's caster (built once).
+  std::vector<TriangleMesh> moving = moving_obstacle_meshes(scene_, t_s);
+  for (TriangleMesh& m : robot_meshes(robot_, scene_.robot.X_WB, q)) moving.push_back(std::move(m));
+  const RayCaster caster(static_caster_, moving);
   SensorFrame frame;
   frame.q = q;
   for (const LaserSpec& spec : scene_.sensors.lasers) {

@@ -10,6 +10,7 @@
 /// z forward), the right camera at +baseline along x.
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -181,9 +182,11 @@ struct SensorFrame {
   std::optional<StereoPair> stereo;
 };
 
-/// Simulates the scene's rig: the static scene meshes are built once; the moving obstacles are
-/// added where they are at each frame's task time and the robot's own shapes at its q (so the
-/// sensors see the arm, which the self filter must remove).
+/// Simulates the scene's rig: the static scene meshes and their ray caster are built once; the
+/// moving obstacles where they are at each frame's task time and the robot's own shapes at its q
+/// (so the sensors see the arm, which the self filter must remove) are layered over it per frame
+/// (RayCaster's layer: the same hits as one caster of all of them). simulate() is const and may
+/// run on several threads at once.
 class SensorSimulator {
  public:
   SensorSimulator(const Scene& scene, const Backhoe& robot, LaserSimSettings laser = {});
@@ -199,6 +202,7 @@ class SensorSimulator {
   const Backhoe& robot_;
   LaserSimSettings laser_;
   std::vector<TriangleMesh> static_meshes_;
+  std::shared_ptr<const RayCaster> static_caster_;
 };
 
 }  // namespace backhoe

@@ -7,6 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <string>
+#include <vector>
 
 namespace backhoe {
 namespace {
@@ -177,6 +180,107 @@ StereoSpec small_stereo() {
   spec.block_size = 11;
   spec.max_range_m = 15.0;
   return spec;
+}
+
+// A caster layered over a base (the sensors' static scene plus the arm of a frame) finds the
+// hits of one caster of all the meshes, with the same mesh indices, in every batch mode; the
+// box in the layer hides part of the wall of the base, and the base's box part of the layer's far
+// box.
+TEST(RayCaster, ALayerOverABaseFindsTheHitsOfOneCasterOfAllMeshes) {
+  auto box_at = [](double x, double y, const Eigen::Vector3d& size, const std::string& cat) {
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = Eigen::Vector3d(x, y, 0.0);
+    TriangleMesh m = box_mesh(size, X);
+    m.category = cat;
+    return m;
+  };
+  const std::vector<TriangleMesh> base = {box_at(4.0, 0.5, {1.0, 1.0, 1.0}, "truck"),
+                                          box_at(9.0, 0.0, {0.1, 6.0, 6.0}, "terrain")};
+  const std::vector<TriangleMesh> layer = {box_at(3.0, -1.0, {0.5, 0.5, 0.5}, "robot"),
+                                           TriangleMesh{},
+                                           box_at(6.0, 1.6, {0.4, 0.4, 4.0}, "robot")};
+  std::vector<TriangleMesh> all = base;
+  all.insert(all.end(), layer.begin(), layer.end());
+  const RayCaster one(all);
+  const RayCaster layered(std::make_shared<const RayCaster>(base), layer);
+  ASSERT_EQ(layered.num_meshes(), one.num_meshes());
+  for (int m = 0; m < one.num_meshes(); ++m) EXPECT_EQ(layered.category(m), one.category(m));
+  std::vector<Eigen::Vector3f> dirs;
+  for (int i = 0; i < 301; ++i) {
+    const double a = -0.9 + 0.006 * i, b = 0.2 * std::sin(0.13 * i);
+    dirs.push_back(Eigen::Vector3f(static_cast<float>(std::cos(a) * std::cos(b)),
+                                   static_cast<float>(std::sin(a) * std::cos(b)),
+                                   static_cast<float>(std::sin(b))));
+  }
+  const Eigen::Vector3f o(0.0f, 0.0f, 0.1f);
+  std::vector<int> per_mesh(all.size() + 1, 0);
+  for (RayBatchMode mode : {RayBatchMode::kSingle, RayBatchMode::kPacket8, RayBatchMode::kStream}) {
+    std::vector<RayHit> expected, hits;
+    one.cast_batch(o, dirs, 0.0f, 50.0f, expected, mode);
+    layered.cast_batch(o, dirs, 0.0f, 50.0f, hits, mode);
+    ASSERT_EQ(hits.size(), dirs.size());
+    for (size_t i = 0; i < dirs.size(); ++i) {
+      const RayHit single = layered.cast(o, dirs[i], 0.0f, 50.0f);
+      for (const RayHit& h : {hits[i], single}) {
+        ASSERT_EQ(h.hit, expected[i].hit) << i;
+        EXPECT_EQ(h.mesh, expected[i].mesh) << i;
+        EXPECT_NEAR(h.distance_m, expected[i].distance_m, 1e-5f) << i;
+        EXPECT_NEAR((h.normal_W - expected[i].normal_W).norm(), 0.0f, 1e-5f) << i;
+      }
+      if (mode == RayBatchMode::kStream) ++per_mesh[static_cast<size_t>(expected[i].mesh + 1)];
+    }
+  }
+  // Every mesh but the empty one is the first hit of some ray, and some rays miss.
+  for (size_t m : {0u, 1u, 2u, 4u}) EXPECT_GT(per_mesh[m + 1], 3) << "mesh " << m;
+  EXPECT_EQ(per_mesh[4], 0);
+  EXPECT_GT(per_mesh[0], 3);
+  EXPECT_THROW(RayCaster(nullptr, layer), std::invalid_argument);
+}
+
+// The stereo images of a layered caster are those of one caster of the same meshes (the sensors
+// layer the arm over the static scene per frame), and the image noise is N(0, image_noise_std)
+// per pixel: the difference between a noisy and a noise-free render of the same scene has the
+// spec's standard deviation and no mean, away from the clamped grey levels.
+TEST(Stereo, ALayeredRenderIsTheSameImageAndItsNoiseHasTheSpecsSigma) {
+  Eigen::Isometry3d X_plane = Eigen::Isometry3d::Identity();
+  X_plane.translation() = Eigen::Vector3d(0.0, 0.0, 5.05);
+  TriangleMesh plane = box_mesh(Eigen::Vector3d(30.0, 30.0, 0.1), X_plane);
+  plane.category = "terrain";
+  Eigen::Isometry3d X_box = Eigen::Isometry3d::Identity();
+  X_box.translation() = Eigen::Vector3d(0.3, 0.1, 3.0);
+  TriangleMesh box = box_mesh(Eigen::Vector3d(0.4, 0.4, 0.4), X_box);
+  box.category = "robot";
+  const RayCaster one({plane, box});
+  const RayCaster layered(std::make_shared<const RayCaster>(std::vector<TriangleMesh>{plane}),
+                          {box});
+  StereoSpec spec = small_stereo();
+  const StereoPair a = render_stereo(one, spec, Eigen::Isometry3d::Identity(), 5);
+  const StereoPair b = render_stereo(layered, spec, Eigen::Isometry3d::Identity(), 5);
+  EXPECT_EQ(a.left.pixels, b.left.pixels);
+  EXPECT_EQ(a.right.pixels, b.right.pixels);
+  // Same seed, same frame; another seed, other noise.
+  EXPECT_EQ(render_stereo(one, spec, Eigen::Isometry3d::Identity(), 5).left.pixels, a.left.pixels);
+  EXPECT_NE(render_stereo(one, spec, Eigen::Isometry3d::Identity(), 6).left.pixels, a.left.pixels);
+  StereoSpec clean = spec;
+  clean.image_noise_std = 0.0;
+  spec.image_noise_std = 4.0;
+  const StereoPair noisy = render_stereo(one, spec, Eigen::Isometry3d::Identity(), 7);
+  const StereoPair flat = render_stereo(one, clean, Eigen::Isometry3d::Identity(), 7);
+  double sum = 0.0, sum2 = 0.0;
+  size_t n = 0;
+  for (size_t i = 0; i < flat.left.pixels.size(); ++i) {
+    if (flat.left.pixels[i] < 20 || flat.left.pixels[i] > 235) continue;
+    const double d = static_cast<double>(noisy.left.pixels[i]) - flat.left.pixels[i];
+    sum += d;
+    sum2 += d * d;
+    ++n;
+  }
+  ASSERT_GT(n, 2000u);
+  const double mean = sum / static_cast<double>(n);
+  // Rounding both images to grey levels adds about 2 * 1/12 to the variance.
+  const double sigma = std::sqrt(sum2 / static_cast<double>(n) - mean * mean - 2.0 / 12.0);
+  EXPECT_NEAR(mean, 0.0, 0.15);
+  EXPECT_NEAR(sigma, 4.0, 0.2);
 }
 
 // A textured plane 5 m in front of the camera (OpenCV frame: z forward): disparity
