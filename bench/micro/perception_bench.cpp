@@ -95,6 +95,18 @@ void BM_Sim_StereoRender(benchmark::State& state) {
 }
 BENCHMARK(BM_Sim_StereoRender)->Unit(benchmark::kMillisecond);
 
+// One whole frame of the rig as the in-loop trial pays it (SensorSimulator::simulate: the arm's
+// layer over the static scene's caster, both lasers, the stereo pair).
+void BM_Sim_Frame(benchmark::State& state) {
+  const Setup& s = setup();
+  uint64_t seed = 10;
+  for (auto _ : state) {
+    const SensorFrame frame = s.sim.simulate(s.q, ++seed);
+    benchmark::DoNotOptimize(frame.stereo->left.pixels.data());
+  }
+}
+BENCHMARK(BM_Sim_Frame)->Unit(benchmark::kMillisecond);
+
 // Ray casting the stereo camera's 640 x 480 rays against the scene and the arm: Embree with
 // single rays, packets of 8 and one ray stream (arg 0, 1, 2), and Bullet's
 // btCollisionWorld::rayTest on the same triangles (BM_Sim_BulletRayTest). This benchmark is
