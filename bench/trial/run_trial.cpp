@@ -334,11 +334,8 @@ VoxelMap voxel_map_of(const Backhoe& robot, const Scene& scene,
   map.terrain = soil(map.occupied, map.resolution_m, map.unknown);
   if (record != nullptr) {
     std::vector<VoxelKey> unknown_soil;
-    std::set_intersection(
-        map.terrain.begin(), map.terrain.end(), map.unknown.begin(), map.unknown.end(),
-        std::back_inserter(unknown_soil), [](const VoxelKey& a, const VoxelKey& b) {
-          return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
-        });
+    std::set_intersection(map.terrain.begin(), map.terrain.end(), map.unknown.begin(),
+                          map.unknown.end(), std::back_inserter(unknown_soil), voxel_key_less);
     record->policy = to_text(mapping.unknown.policy);
     record->added_voxels = map.unknown.size();
     record->terrain_voxels = unknown_soil.size();

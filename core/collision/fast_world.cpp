@@ -112,10 +112,6 @@ struct PosesW {
 // Lanes of a packet as a bit mask.
 using Mask = uint32_t;
 
-bool key_less(const VoxelKey& a, const VoxelKey& b) {
-  return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
-}
-
 }  // namespace
 
 struct FastWorld::Impl {
@@ -305,7 +301,8 @@ struct FastWorld::Impl {
     if (unknown.empty()) return "map";
     VoxelKey key = VoxelKey::Zero();
     if (all->nearest(p_W, &key).far) return "map";
-    return std::binary_search(unknown.begin(), unknown.end(), key, key_less) ? "unknown" : "map";
+    return std::binary_search(unknown.begin(), unknown.end(), key, voxel_key_less) ? "unknown"
+                                                                                   : "map";
   }
 
   const DistanceField& field_for(int s, const ContactAllowance& allow) const {
@@ -1021,9 +1018,10 @@ PointProximity FastWorld::do_nearest_obstacle(const Eigen::Vector3d& p_W) const 
   PointProximity out = impl_->all->nearest(p_W, &key);
   if (!out.far) {
     const auto& m = *impl_;
-    out.object = std::binary_search(m.terrain.begin(), m.terrain.end(), key, key_less)   ? "terrain"
-                 : std::binary_search(m.unknown.begin(), m.unknown.end(), key, key_less) ? "unknown"
-                                                                                         : "map";
+    out.object =
+        std::binary_search(m.terrain.begin(), m.terrain.end(), key, voxel_key_less)   ? "terrain"
+        : std::binary_search(m.unknown.begin(), m.unknown.end(), key, voxel_key_less) ? "unknown"
+                                                                                      : "map";
   }
   return out;
 }

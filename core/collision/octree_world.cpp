@@ -29,10 +29,6 @@ std::vector<VoxelKey> coarsen(const std::vector<VoxelKey>& keys, int factor) {
   return out;
 }
 
-bool key_less(const VoxelKey& a, const VoxelKey& b) {
-  return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
-}
-
 }  // namespace
 
 struct OctreeWorld::Impl {
@@ -89,7 +85,7 @@ struct OctreeWorld::Impl {
       sort_unique(&all);
       sort_unique(&labels);
       std::set_difference(all.begin(), all.end(), labels.begin(), labels.end(),
-                          std::back_inserter(others_fine), key_less);
+                          std::back_inserter(others_fine), voxel_key_less);
     }
     const std::vector<VoxelKey> others = coarsen(others_fine, factor);
     // The unknown cells a policy added go in their own tree, so contacts name them; a coarse
@@ -99,21 +95,21 @@ struct OctreeWorld::Impl {
       std::vector<VoxelKey> unknown = map.unknown;
       sort_unique(&unknown);
       std::set_intersection(others_fine.begin(), others_fine.end(), unknown.begin(), unknown.end(),
-                            std::back_inserter(unknown_fine), key_less);
+                            std::back_inserter(unknown_fine), voxel_key_less);
       std::set_difference(others_fine.begin(), others_fine.end(), unknown.begin(), unknown.end(),
-                          std::back_inserter(seen_fine), key_less);
+                          std::back_inserter(seen_fine), voxel_key_less);
     }
     const std::vector<VoxelKey> seen = coarsen(seen_fine, factor);
     std::vector<VoxelKey> unknown_only;
     {
       const std::vector<VoxelKey> unknown = coarsen(unknown_fine, factor);
       std::set_difference(unknown.begin(), unknown.end(), seen.begin(), seen.end(),
-                          std::back_inserter(unknown_only), key_less);
+                          std::back_inserter(unknown_only), voxel_key_less);
     }
     // A coarse voxel holding anything but terrain stays forbidden for the bucket.
     std::vector<VoxelKey> terrain_only;
     std::set_difference(terrain.begin(), terrain.end(), others.begin(), others.end(),
-                        std::back_inserter(terrain_only), key_less);
+                        std::back_inserter(terrain_only), voxel_key_less);
     voxels = occupied.size();
     add_map(seen, "map", false);
     add_map(unknown_only, "unknown", false);

@@ -17,8 +17,6 @@ namespace {
 // OctoMap keys are voxel indices shifted by half the key range (tree_max_val).
 constexpr int kKeyOffset = 32768;
 
-bool key_less(const VoxelKey& a, const VoxelKey& b);
-
 void check_resolution(double resolution_m, const char* where) {
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m)) {
     throw std::invalid_argument(std::string(where) + ": resolution " +
@@ -54,12 +52,6 @@ std::vector<VoxelKey> touched_voxels(const std::vector<TriangleMesh>& meshes, do
   }
   sort_unique(&keys);
   return keys;
-}
-
-bool key_less(const VoxelKey& a, const VoxelKey& b) {
-  if (a.x() != b.x()) return a.x() < b.x();
-  if (a.y() != b.y()) return a.y() < b.y();
-  return a.z() < b.z();
 }
 
 struct KeyHash {
@@ -146,7 +138,7 @@ ColumnSet columns_under_objects(const std::vector<VoxelKey>& candidates, const K
 }  // namespace
 
 void sort_unique(std::vector<VoxelKey>* keys) {
-  std::sort(keys->begin(), keys->end(), key_less);
+  std::sort(keys->begin(), keys->end(), voxel_key_less);
   keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
 }
 
@@ -161,9 +153,9 @@ VoxelMap oracle_voxel_map(const std::vector<TriangleMesh>& meshes, double resolu
   const std::vector<VoxelKey> ground_keys = touched_voxels(ground, resolution_m);
   const std::vector<VoxelKey> other_keys = touched_voxels(others, resolution_m);
   std::set_difference(ground_keys.begin(), ground_keys.end(), other_keys.begin(), other_keys.end(),
-                      std::back_inserter(map.terrain), key_less);
+                      std::back_inserter(map.terrain), voxel_key_less);
   std::set_union(ground_keys.begin(), ground_keys.end(), other_keys.begin(), other_keys.end(),
-                 std::back_inserter(map.occupied), key_less);
+                 std::back_inserter(map.occupied), voxel_key_less);
   return map;
 }
 
@@ -195,7 +187,7 @@ VoxelMap voxel_map_from_octree(const octomap::OcTree& tree, const std::vector<Vo
   std::vector<VoxelKey> labels = terrain;
   sort_unique(&labels);
   std::set_intersection(labels.begin(), labels.end(), map.occupied.begin(), map.occupied.end(),
-                        std::back_inserter(map.terrain), key_less);
+                        std::back_inserter(map.terrain), voxel_key_less);
   return map;
 }
 

@@ -44,9 +44,7 @@ std::vector<std::pair<VoxelKey, double>> voxel_measurement_tolerances(
   }
   // Per key, the largest first; then one entry per key.
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
-    if (a.first.x() != b.first.x()) return a.first.x() < b.first.x();
-    if (a.first.y() != b.first.y()) return a.first.y() < b.first.y();
-    if (a.first.z() != b.first.z()) return a.first.z() < b.first.z();
+    if (a.first != b.first) return voxel_key_less(a.first, b.first);
     return a.second > b.second;
   });
   out.erase(std::unique(out.begin(), out.end(),

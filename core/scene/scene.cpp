@@ -690,13 +690,10 @@ class Loader {
       b.max().array() += 0.1;
       body.push_back(b);
     }
-    const auto in_body = [&](const Obstacle& o) {  // at the size scale_site_geometry gives it
-      const double k = similar && o.scales_with_site ? scale : 1.0;
-      Eigen::Isometry3d X = o.X_WO;
-      const double ground = s->terrain.base_height_m;
-      X.translation().z() = ground + k * (X.translation().z() - ground);
+    const auto in_body = [&](Obstacle o) {  // at the size scale_site_geometry gives it
+      if (similar) scale_infrastructure(&o, s->terrain.base_height_m, scale);
       const Eigen::AlignedBox3d ob = world_box(
-          o.shape == Obstacle::Shape::kBox, o.shape == Obstacle::Shape::kCylinder, k * o.size, X);
+          o.shape == Obstacle::Shape::kBox, o.shape == Obstacle::Shape::kCylinder, o.size, o.X_WO);
       return std::any_of(body.begin(), body.end(),
                          [&](const Eigen::AlignedBox3d& b) { return b.intersects(ob); });
     };
@@ -751,6 +748,15 @@ class Loader {
 
   static constexpr const char* kLayouts = "as_given, scaled_to_reach or scaled_to_machine";
 
+  /// Site infrastructure (`scales_with_site`) made `scale` times its size about its centre's
+  /// horizontal place and the ground at `ground_m`; any other obstacle keeps its size.
+  static void scale_infrastructure(Obstacle* o, double ground_m, double scale) {
+    if (!o->scales_with_site) return;
+    o->size *= scale;
+    double& z = o->X_WO.translation().z();
+    z = ground_m + scale * (z - ground_m);
+  }
+
   /// What `scaled_to_machine` adds to scale_site: the site made geometrically similar about the
   /// swing axis on the ground, so that a robot `scale` times the site robot's reach meets every
   /// task point where the site robot met it, at the same bucket angle. Heights about the ground
@@ -789,13 +795,7 @@ class Loader {
         *d *= scale;
       }
     }
-    // Site infrastructure scales about its (moved) centre and the ground; the rest keep their size.
-    for (Obstacle& o : s->obstacles) {
-      if (!o.scales_with_site) continue;
-      o.size *= scale;
-      double& z = o.X_WO.translation().z();
-      z = t.base_height_m + scale * (z - t.base_height_m);
-    }
+    for (Obstacle& o : s->obstacles) scale_infrastructure(&o, t.base_height_m, scale);
     for (TaskSpec& task : s->tasks) {
       for (PhaseSpec& phase : task.phases) {
         // robot.base offsets had their horizontal part scaled by scale_site.

@@ -30,6 +30,10 @@ Eigen::Vector3d voxel_center(const VoxelKey& key, double resolution_m) {
   return (key.cast<double>().array() + 0.5) * resolution_m;
 }
 
+bool voxel_key_less(const VoxelKey& a, const VoxelKey& b) {
+  return std::lexicographical_compare(a.data(), a.data() + 3, b.data(), b.data() + 3);
+}
+
 bool triangle_box_overlap(const Eigen::Vector3d& c_box, const Eigen::Vector3d& half,
                           const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                           const Eigen::Vector3d& c) {

@@ -18,6 +18,8 @@ using VoxelKey = Eigen::Vector3i;
 VoxelKey voxel_key(const Eigen::Vector3d& p_W, double resolution_m);
 /// Centre of a voxel.
 Eigen::Vector3d voxel_center(const VoxelKey& key, double resolution_m);
+/// Lexicographic order of keys (x, then y, then z): the order of every sorted key list.
+bool voxel_key_less(const VoxelKey& a, const VoxelKey& b);
 
 /// Keys of every voxel that a triangle of `meshes` passes through, sorted and unique. Voxels
 /// are half-open like OctoMap's keys: a face lying on a boundary belongs to the voxel above.

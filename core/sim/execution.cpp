@@ -414,24 +414,22 @@ class ExecutionRun {
       note_distance(&m, world_.arm_distance_to(m.name), t_traj);
     }
     BoundedClearance& bounded = clearance_[phase.bucket_terrain_allowed ? 1 : 0];
-    if (settings_.skip_bounded_clearance && lower_bound_ &&
-        lower_bound_->clearance(qc, allowance(phase.bucket_terrain_allowed)) >
-            report_.min_clearance_m + BoundedClearance::kMargin_m) {
-      ++profile_.clearance_skipped;
-      return;
-    }
+    const double floor_m = report_.min_clearance_m;
+    std::optional<double> d;  // the exact clearance, unless a bound proves it above floor_m
     if (!settings_.skip_bounded_clearance) {
-      report_.min_clearance_m = std::min(report_.min_clearance_m, bounded.exact(qc));
-      ++profile_.clearance_queries;
-      return;
+      d = bounded.exact(qc);
+    } else if (!lower_bound_ ||
+               lower_bound_->clearance(qc, allowance(phase.bucket_terrain_allowed)) <=
+                   floor_m + BoundedClearance::kMargin_m) {
+      const BoundedClearanceValue v = bounded.at(qc, floor_m);
+      if (v.exact) d = v.value_m;
     }
-    const BoundedClearanceValue d = bounded.at(qc, report_.min_clearance_m);
-    if (!d.exact) {
+    if (!d) {
       ++profile_.clearance_skipped;
       return;
     }
     ++profile_.clearance_queries;
-    report_.min_clearance_m = std::min(report_.min_clearance_m, d.value_m);
+    report_.min_clearance_m = std::min(report_.min_clearance_m, *d);
   }
 
   void classify(double t_traj) {
